@@ -27,6 +27,8 @@ from typing import Callable, NamedTuple, Optional, Sequence, Tuple
 import jax
 import jax.numpy as jnp
 
+from edmo_jax import rng
+
 COUNT_DTYPE = jnp.int32
 
 
@@ -206,8 +208,11 @@ def check_problem(problem) -> None:
 
 def run_scan(init: Callable, step: Callable, key: jax.Array, problem, config,
              n_iters: int) -> Result:
-    """`init` then `lax.scan` over `step`; assembles the `Result`."""
-    k_init, k_loop = jax.random.split(key)
+    """`init` then `lax.scan` over `step`; assembles the `Result`.
+
+    A threefry key is re-wrapped by `rng.unrolled`: the same random numbers, from a
+    hash that XLA:CPU compiles to fewer, faster kernels."""
+    k_init, k_loop = jax.random.split(rng.unrolled(key))
     state = init(k_init, problem, config)
     tracker = state.tracker
     state = state._replace(tracker=tracker._replace(initial_best=tracker.best_fitness))

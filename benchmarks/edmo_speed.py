@@ -57,6 +57,20 @@ def timed(fn, *args, repeats=3):
     return max(first - run, 0.0), run
 
 
+def interleaved(fn, args_a, args_b, repeats):
+    """Median times of `fn(*args_a)` and `fn(*args_b)`, called alternately (after a
+    first call each), so that a change of the machine's load hits both alike."""
+    jax.block_until_ready(fn(*args_a))
+    jax.block_until_ready(fn(*args_b))
+    times = ([], [])
+    for _ in range(repeats):
+        for args, out in zip((args_a, args_b), times):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(*args))
+            out.append(time.perf_counter() - t0)
+    return statistics.median(times[0]), statistics.median(times[1])
+
+
 def objective_rate(problem, points, repeats):
     """Evaluations per second of one jitted batch of `points` uniform points."""
     x = jax.random.uniform(jax.random.key(1), (points, problem.dim), problem.lower.dtype,
@@ -77,8 +91,9 @@ def measure(name, problem, iters, runs, repeats, share=True):
     if share:  # one more compilation: the same run with a free objective
         free = problems.Problem(_free, jnp.asarray(1.0), problem.lower, problem.upper,
                                 name="free", dim=problem.dim, axis_objective=_free_axis)
-        _, t_free = timed(batch, keys, free, cfg, repeats=repeats)
-        share_value = max(0.0, 1.0 - t_free / t30)
+        t_real, t_free = interleaved(batch, (keys, problem, cfg), (keys, free, cfg),
+                                     repeats=max(repeats, 7))
+        share_value = max(0.0, 1.0 - t_free / t_real)
     # The floor of the 30-run time: its evaluations at the objective's batched rate
     # (a batch of ten iterations' worth of points, larger than any inside a run).
     # Only for algorithms whose evaluations are all plain ones (not BDFSS's stencils,
@@ -137,7 +152,8 @@ def render(args, rows, protocol) -> str:
         "Objective floor (DMO): the 30 runs' evaluations at the objective's own batched "
         "rate (jitted batches of 15000 points, same process), a lower bound of the 30-run "
         "time for any implementation of the algorithm around this objective. Objective "
-        "share: 1 - (time with a free objective and a free axis path) / time.",
+        "share: 1 - (time with a free objective and a free axis path) / time, both "
+        "30-run programs called alternately, medians of at least 7 calls each.",
         "",
         "| algorithm | function | D | T' | compile (s) | 1 run (s) | 30 runs (s) | 30 runs / 1 run "
         "| objective floor (s) | floor / 1 run | evals per run | evals/s (30 runs) | objective share |",

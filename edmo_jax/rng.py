@@ -1,18 +1,20 @@
-"""JAX's threefry2x32 random streams, bit for bit, without the CPU's rolled loop.
+"""JAX's threefry2x32 random numbers, bit for bit, without the CPU's rolled loop.
 
-On CPU, JAX lowers the threefry hash as a `fori_loop` of five 4-round blocks (to
-keep compile times down on large programs). The loop splits every random draw into
-separate kernels with the state in memory between them, and a draw of 1410 float64
-uniforms (one (47, 30) population move) cost 14.9 us against 5.2 us for the same
-hash written out in full (benchmarks/rng_speed.py). The optimizers draw several
-such arrays per iteration, so the loop was a large part of a run's time that is
-not the objective.
+On CPU, JAX lowers the threefry hash as a `fori_loop` of five 4-round blocks. The
+loop keeps every draw's state in memory between separate kernels, and it makes
+programs slower to compile: a draw of 1410 float64 uniforms (one (47, 30)
+population move) costs 15.9 us against 5.6 us for the same hash written out, and
+compiling 30 vmapped EDMO runs takes 7.0 s against 5.0 s (benchmarks/rng_speed.py,
+docs/benchmarks.md "Random draws").
 
 `unrolled(key)` re-wraps a threefry key in a PRNG implementation whose hash is
 the same 20 rounds, unrolled, with JAX's own counter layout (the
 `jax_threefry_partitionable` one, the default), so every `jax.random` function
 gives exactly the numbers it gives for the original key; tests/test_rng.py checks
 this for every sampler the project uses. Seeding and `fold_in` are JAX's own.
+A whole run agrees with the run on JAX's threefry to rounding, not always bit for
+bit: the programs differ, and XLA may fuse the arithmetic around the draws
+differently (1 ulp after the first iteration of 30 DMO runs on CEC2017 F5).
 Keys of other implementations (rbg, philox) and the non-partitionable layout are
 returned unchanged. `runner.run_scan` applies it, so every algorithm gets it.
 """

@@ -33,9 +33,10 @@ from edmo_speed import interleaved  # noqa: E402
 
 # JAX's threefry under another name: `rng.unrolled` passes its keys through, so a
 # run with them uses JAX's rolled CPU loop.
+_JAX = jax_random.threefry_prng_impl
 JAX_THREEFRY = jax_random.define_prng_impl(
-    key_shape=(2,), seed=rng._THREEFRY.seed, split=rng._THREEFRY.split,
-    random_bits=rng._THREEFRY.random_bits, fold_in=rng._THREEFRY.fold_in, name="jax-threefry")
+    key_shape=(2,), seed=_JAX.seed, split=_JAX.split, random_bits=_JAX.random_bits,
+    fold_in=_JAX.fold_in, name="jax-threefry")
 
 N, D = 47, 30
 SAMPLERS = {

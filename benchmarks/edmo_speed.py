@@ -17,6 +17,7 @@ With `--iters T'` < 500 the runs last T' iterations and the times are scaled by
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import sys
 import time
@@ -88,12 +89,18 @@ def measure(name, problem, iters, runs, repeats, share=True):
     compile_30, t30 = timed(batch, keys, problem, cfg, repeats=repeats)
     n_evals = int(single(keys[0], problem, cfg).n_evals)
     share_value = float("nan")
+    generic_share = None
     if share:  # one more compilation: the same run with a free objective
         free = problems.Problem(_free, jnp.asarray(1.0), problem.lower, problem.upper,
                                 name="free", dim=problem.dim, axis_objective=_free_axis)
         t_real, t_free = interleaved(batch, (keys, problem, cfg), (keys, free, cfg),
                                      repeats=max(repeats, 7))
         share_value = max(0.0, 1.0 - t_free / t_real)
+        if cfg.bdfss:  # the same with BDFSS's stencils through the generic axis path
+            generic = dataclasses.replace(problem, axis_objective=None)
+            t_generic, t_free = interleaved(batch, (keys, generic, cfg), (keys, free, cfg),
+                                            repeats=max(repeats, 7))
+            generic_share = (max(0.0, 1.0 - t_free / t_generic), t_generic)
     # The floor of the 30-run time: its evaluations at the objective's batched rate
     # (a batch of ten iterations' worth of points, larger than any inside a run).
     # Only for algorithms whose evaluations are all plain ones (not BDFSS's stencils,
@@ -102,7 +109,8 @@ def measure(name, problem, iters, runs, repeats, share=True):
     if not cfg.bdfss:
         floor = runs * n_evals / objective_rate(problem, 10 * runs * cfg.pop_size, repeats)
     return dict(compile=compile_30, t1=t1, t30=t30, evals=n_evals,
-                rate=runs * n_evals / t30, objective_share=share_value, floor=floor)
+                rate=runs * n_evals / t30, objective_share=share_value, floor=floor,
+                generic_share=generic_share)
 
 
 def main(argv=None):
@@ -132,7 +140,8 @@ def main(argv=None):
                     write_section("edmo_speed", "## DMO and EDMO speed", render(args, rows, protocol))
                 if dim == 30:
                     protocol.setdefault(name, []).append(m["t30"] * scale)
-                print(name, f"F{fn}", f"D={dim}", {k: round(v, 4) for k, v in m.items()},
+                print(name, f"F{fn}", f"D={dim}", {k: v if k == "generic_share" else round(v, 4)
+                                                for k, v in m.items()},
                       file=sys.stderr, flush=True)
     text = render(args, rows, protocol)
     print(text)
@@ -153,11 +162,14 @@ def render(args, rows, protocol) -> str:
         "rate (jitted batches of 15000 points, same process), a lower bound of the 30-run "
         "time for any implementation of the algorithm around this objective. Objective "
         "share: 1 - (time with a free objective and a free axis path) / time, both "
-        "30-run programs called alternately, medians of at least 7 calls each.",
+        "30-run programs called alternately, medians of at least 7 calls each. For EDMO also "
+        "with BDFSS's 2D stencils evaluated by the generic axis path (one batched evaluation "
+        "of the explicit points, `Problem.axis_objective=None`) instead of the structured one.",
         "",
         "| algorithm | function | D | T' | compile (s) | 1 run (s) | 30 runs (s) | 30 runs / 1 run "
-        "| objective floor (s) | floor / 1 run | evals per run | evals/s (30 runs) | objective share |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| objective floor (s) | floor / 1 run | evals per run | evals/s (30 runs) | objective share "
+        "| share with the generic axis path (its 30-run time) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, fn, dim, iters, m in rows:
         scale = 500 / iters
@@ -169,6 +181,8 @@ def render(args, rows, protocol) -> str:
             + f"{int(m['evals'] * scale)} | "
             f"{m['rate']:.3g} | "
             + ("-" if m["objective_share"] != m["objective_share"] else f"{100 * m['objective_share']:.0f}%")
+            + " | " + ("-" if m["generic_share"] is None else
+                       f"{100 * m['generic_share'][0]:.0f}% ({m['generic_share'][1] * scale:.2f} s)")
             + " |")
     dmo = [(fn, dim, m) for name, fn, dim, _, m in rows if name == "DMO"]
     if dmo:

@@ -7,8 +7,9 @@ For every CEC2017 function (F2 withdrawn, skipped) and every CEC2020 function at
 D = 10, 30 and 100: evaluations per second of a jitted batched evaluation of `batch`
 points in float64, after compilation, median of `repeats` runs. At D = 30, the
 structured `axis_perturbations` path against the generic one (2D evaluations per
-point), in evaluation-equivalents per second (2D * points / s), medians of
-`--axis-repeats` runs (short calls: more runs than `repeats`). The organisers' C code
+point), in evaluation-equivalents per second (2D * points / s), both on the batch
+that 30 vmapped EDMO runs at N = 50 give the axis path (1410 points), called
+alternately, medians of `--axis-repeats` calls. The organisers' C code
 (single-threaded) is given beside ours where its rate is known. The table goes into
 docs/benchmarks.md between the cec_throughput markers (other sections are kept).
 `--axis-only` measures only the two D = 30 axis columns and prints their ratios and the
@@ -75,6 +76,20 @@ def _generic(p, x, delta):
     return generic_axis_perturbations(p, x, delta)
 
 
+def _alternating_times(fns, args, repeats):
+    """Median time of each of `fns(*args)`, called in turn (after a first call each),
+    so that the machine's drift hits them alike."""
+    for fn in fns:
+        jax.block_until_ready(fn(*args))
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, out in zip(fns, times):
+            t = time.perf_counter()
+            jax.block_until_ready(fn(*args))
+            out.append(time.perf_counter() - t)
+    return [statistics.median(t) for t in times]
+
+
 def measure(suite, batch, axis_points, repeats, axis_repeats, functions=None,
             axis_only=False):
     rows = []
@@ -89,8 +104,8 @@ def measure(suite, batch, axis_points, repeats, axis_repeats, functions=None,
         x = jnp.asarray(rng.uniform(-100.0, 100.0, (axis_points, 30)))
         delta = jnp.full((30,), 0.5)
         n_eq = axis_points * 60
-        row["axis"] = n_eq / _median_time(_axis, p, x, delta, repeats=axis_repeats)
-        row["generic"] = n_eq / _median_time(_generic, p, x, delta, repeats=axis_repeats)
+        t_axis, t_generic = _alternating_times((_axis, _generic), (p, x, delta), axis_repeats)
+        row["axis"], row["generic"] = n_eq / t_axis, n_eq / t_generic
         rows.append(row)
         print(suite, fn, {d: f"{r:.3g}" for d, r in row["rate"].items()},
               f"axis {row['axis']:.3g} generic {row['generic']:.3g}",
@@ -106,9 +121,10 @@ def table(rows, batch, axis_points, repeats, axis_repeats):
     lines = [
         f"Float64, jitted batched evaluation of {batch} points (`jax.jit(lambda p, x: p(x))`), "
         f"median of {repeats} runs after compilation; evaluations per second. "
-        f"Axis path: `Problem.axis_perturbations` at D = 30 on {axis_points} points "
-        f"(2D = 60 evaluation-equivalents each) against `generic_axis_perturbations`, "
-        f"medians of {axis_repeats} runs. "
+        f"Axis path: `Problem.axis_perturbations` at D = 30 against "
+        f"`generic_axis_perturbations`, each on a batch of {axis_points} points (2D = 60 "
+        f"evaluation-equivalents each; 1410 is the batch that 30 vmapped EDMO runs at N = 50 "
+        f"issue), the two called alternately, medians of {axis_repeats} calls. "
         f"C: the organisers' reference code, single-threaded (figures given in issue 2). "
         f"Machine: {platform.machine()}, {os.cpu_count()} CPU cores, load average "
         f"{os.getloadavg()[0]:.1f} when written, JAX {jax.__version__}, "
@@ -175,9 +191,11 @@ def write_section(body):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=10_000)
-    ap.add_argument("--axis-points", type=int, default=200)
+    ap.add_argument("--axis-points", type=int, default=1410,
+                    help="points per axis batch (default: 30 runs x 47 members, the batch "
+                         "of 30 vmapped EDMO runs at N = 50)")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--axis-repeats", type=int, default=21,
+    ap.add_argument("--axis-repeats", type=int, default=9,
                     help="runs of each axis column (median)")
     ap.add_argument("--suites", default="cec2017,cec2020")
     ap.add_argument("--no-write", action="store_true")

@@ -38,6 +38,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import problems  # noqa: E402
 from problems.core import generic_axis_perturbations  # noqa: E402
+from timing import alternating  # noqa: E402
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 START, END = "<!-- cec_throughput:start -->", "<!-- cec_throughput:end -->"
@@ -76,20 +77,6 @@ def _generic(p, x, delta):
     return generic_axis_perturbations(p, x, delta)
 
 
-def _alternating_times(fns, args, repeats):
-    """Median time of each of `fns(*args)`, called in turn (after a first call each),
-    so that the machine's drift hits them alike."""
-    for fn in fns:
-        jax.block_until_ready(fn(*args))
-    times = [[] for _ in fns]
-    for _ in range(repeats):
-        for fn, out in zip(fns, times):
-            t = time.perf_counter()
-            jax.block_until_ready(fn(*args))
-            out.append(time.perf_counter() - t)
-    return [statistics.median(t) for t in times]
-
-
 def measure(suite, batch, axis_points, repeats, axis_repeats, functions=None,
             axis_only=False):
     rows = []
@@ -104,7 +91,8 @@ def measure(suite, batch, axis_points, repeats, axis_repeats, functions=None,
         x = jnp.asarray(rng.uniform(-100.0, 100.0, (axis_points, 30)))
         delta = jnp.full((30,), 0.5)
         n_eq = axis_points * 60
-        t_axis, t_generic = _alternating_times((_axis, _generic), (p, x, delta), axis_repeats)
+        t_axis, t_generic = alternating([lambda: _axis(p, x, delta),
+                                         lambda: _generic(p, x, delta)], axis_repeats)
         row["axis"], row["generic"] = n_eq / t_axis, n_eq / t_generic
         rows.append(row)
         print(suite, fn, {d: f"{r:.3g}" for d, r in row["rate"].items()},

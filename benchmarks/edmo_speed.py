@@ -30,6 +30,7 @@ jax.config.update("jax_enable_x64", True)
 import problems  # noqa: E402
 from edmo_jax import edmo  # noqa: E402
 from doc_sections import write_section  # noqa: E402  (benchmarks/)
+from timing import alternating  # noqa: E402
 
 
 
@@ -58,20 +59,6 @@ def timed(fn, *args, repeats=3):
     return max(first - run, 0.0), run
 
 
-def interleaved(fn, args_a, args_b, repeats):
-    """Median times of `fn(*args_a)` and `fn(*args_b)`, called alternately (after a
-    first call each), so that a change of the machine's load hits both alike."""
-    jax.block_until_ready(fn(*args_a))
-    jax.block_until_ready(fn(*args_b))
-    times = ([], [])
-    for _ in range(repeats):
-        for args, out in zip((args_a, args_b), times):
-            t0 = time.perf_counter()
-            jax.block_until_ready(fn(*args))
-            out.append(time.perf_counter() - t0)
-    return statistics.median(times[0]), statistics.median(times[1])
-
-
 def objective_rate(problem, points, repeats):
     """Evaluations per second of one jitted batch of `points` uniform points."""
     x = jax.random.uniform(jax.random.key(1), (points, problem.dim), problem.lower.dtype,
@@ -93,13 +80,13 @@ def measure(name, problem, iters, runs, repeats, share=True):
     if share:  # one more compilation: the same run with a free objective
         free = problems.Problem(_free, jnp.asarray(1.0), problem.lower, problem.upper,
                                 name="free", dim=problem.dim, axis_objective=_free_axis)
-        t_real, t_free = interleaved(batch, (keys, problem, cfg), (keys, free, cfg),
-                                     repeats=max(repeats, 7))
+        t_real, t_free = alternating([lambda: batch(keys, problem, cfg),
+                                      lambda: batch(keys, free, cfg)], max(repeats, 7))
         share_value = max(0.0, 1.0 - t_free / t_real)
         if cfg.bdfss:  # the same with BDFSS's stencils through the generic axis path
             generic = dataclasses.replace(problem, axis_objective=None)
-            t_generic, t_free = interleaved(batch, (keys, generic, cfg), (keys, free, cfg),
-                                            repeats=max(repeats, 7))
+            t_generic, t_free = alternating([lambda: batch(keys, generic, cfg),
+                                             lambda: batch(keys, free, cfg)], max(repeats, 7))
             generic_share = (max(0.0, 1.0 - t_free / t_generic), t_generic)
     # The floor of the 30-run time: its evaluations at the objective's batched rate
     # (a batch of ten iterations' worth of points, larger than any inside a run).

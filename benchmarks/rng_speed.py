@@ -29,7 +29,7 @@ jax.config.update("jax_enable_x64", True)
 import problems  # noqa: E402
 from edmo_jax import edmo, rng  # noqa: E402
 from doc_sections import write_section  # noqa: E402  (benchmarks/)
-from edmo_speed import interleaved  # noqa: E402
+from timing import alternating  # noqa: E402
 
 # JAX's threefry under another name: `rng.unrolled` passes its keys through, so a
 # run with them uses JAX's rolled CPU loop.
@@ -79,7 +79,8 @@ def whole_run(name, problem, runs, repeats):
     a, b = batch(plain, problem, cfg).curve, batch(keys, problem, cfg).curve
     # Same random numbers; the arithmetic around them may be fused differently.
     gap = float(jnp.max(jnp.abs(a[:, 0] - b[:, 0]) / jnp.abs(a[:, 0])))
-    t_plain, t_fast = interleaved(batch, (plain, problem, cfg), (keys, problem, cfg), repeats)
+    t_plain, t_fast = alternating([lambda: batch(plain, problem, cfg),
+                                   lambda: batch(keys, problem, cfg)], repeats)
     return (f"| {name} | {compiles[0]:.2f} | {compiles[1]:.2f} | {t_plain:.3f} | {t_fast:.3f} | "
             f"{t_plain / t_fast:.2f}x | {'yes' if bool(jnp.array_equal(a, b)) else 'no'} | {gap:.1e} |")
 

@@ -14,7 +14,9 @@ gives exactly the numbers it gives for the original key; tests/test_rng.py check
 this for every sampler the project uses. Seeding and `fold_in` are JAX's own.
 A whole run agrees with the run on JAX's threefry to rounding, not always bit for
 bit: the programs differ, and XLA may fuse the arithmetic around the draws
-differently (1 ulp after the first iteration of 30 DMO runs on CEC2017 F5).
+differently (1 ulp after the first iteration of 30 DMO runs on CEC2017 F5; on the
+CEC2017 D = 10 sweep every EDMO run was bitwise equal, 132 of 870 DMO runs were;
+benchmarks/rng_results_ab.py).
 Keys of other implementations (rbg, philox) and the non-partitionable layout are
 returned unchanged. `runner.run_scan` applies it, so every algorithm gets it.
 """

@@ -20,9 +20,9 @@ import sys
 import tempfile
 
 import numpy as np
-from scipy import stats
 
 from doc_sections import write_section
+from edmo_jax import stats
 
 SWEEP = ["bench", "--suite", "cec2017", "--dims", "10", "--algorithms", "EDMO", "DMO",
          "--runs", "30", "--pop", "50", "--iters", "500", "--no-plots", "--quiet",
@@ -39,12 +39,6 @@ cli.main(sys.argv[3:] + ["--out", sys.argv[2]])
 
 def final_fitness(out: pathlib.Path) -> dict:
     return {f.stem: np.load(f)["best_fitness"] for f in sorted((out / "cells").glob("*.npz"))}
-
-
-def verdict(edmo, dmo) -> str:
-    if stats.ranksums(edmo, dmo).pvalue >= 0.05:
-        return "="
-    return "+" if np.median(edmo) < np.median(dmo) else "-"
 
 
 def main(argv=None):
@@ -74,7 +68,8 @@ def main(argv=None):
         lines.append(f"| {alg} | {equal} of {30 * len(cells)} | {whole} of {len(cells)} | {change:.1e} |")
     functions = sorted({c.split("__")[1] for c in new})
     changed = [f for f in functions
-               if verdict(new["EDMO__" + f], new["DMO__" + f]) != verdict(old["EDMO__" + f], old["DMO__" + f])]
+               if stats.compare(new["EDMO__" + f], new["DMO__" + f]).sign
+               != stats.compare(old["EDMO__" + f], old["DMO__" + f]).sign]
     lines += ["", f"Rank-sum verdicts EDMO vs DMO (alpha = 0.05) that differ between the two: "
               f"{len(changed)} of {len(functions)}" + (f" ({', '.join(changed)})." if changed else ".")]
     text = "\n".join(lines)

@@ -101,7 +101,7 @@ class Config:
     boundary: str = "clip"
     matlab_defects: bool = False
     phototaxis_phi: str = "mound"
-    gradient_term: str = "literal"
+    gradient_term: str = "scaled"
     alpha_term: str = "literal"
     olobl_init: bool = True
     tunnel_energy: str = "potential"

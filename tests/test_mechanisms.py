@@ -39,16 +39,12 @@ def _quadratic_problem(reverse):
 
 
 def test_true_light_gradient_beats_a_reversed_one():
-    """BDFSS (Eq. 19-20) on a smooth ill-conditioned quadratic, BDMO, 12 paired seeds,
-    15 iterations: moving along the true light gradient ends far below moving against it.
-
-    phi ~ U(0, 1) ("positive"): with the symmetric phi ~ U(-1, 1) of the default
-    reading of Eq. 20 the sign of the gradient term is nearly irrelevant (11 of 16
-    pairs, median error ratio 0.6 when this test was written). Another helper is
-    changing that default; this test names the reading it needs.
-    """
-    cfg = edmo.preset("BDMO", pop_size=12, max_iters=15, phototaxis_phi="positive",
-                      gradient_term="scaled")
+    """BDFSS (Eq. 19-20) with the default readings on a smooth ill-conditioned
+    quadratic, BDMO, 12 paired seeds, 60 iterations: moving along the true light
+    gradient ends far below moving against it. Under the readings that do not guide
+    (phi ~ U(-1, 1), or the literal gradient term) the sign is nearly irrelevant:
+    tests/test_readings.py, rule 2 (c)."""
+    cfg = edmo.preset("BDMO", pop_size=12, max_iters=60)
     runs = jax.jit(jax.vmap(
         lambda rev: jax.vmap(edmo.run, in_axes=(0, None, None))(SEEDS, _quadratic_problem(rev),
                                                                  cfg)))

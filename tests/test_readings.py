@@ -199,14 +199,52 @@ def test_move_up_the_light_improves_more_often_than_down(discordant, objective, 
     assert _sign_test_z(up, down) >= 3, (up, down)
 
 
-def test_default_readings_pass_both_bdfss_checks(projections, discordant):
-    """The defaults are among the readings that pass rule 2 (a) and (b)."""
+# ------------------- BDFSS (c): whole runs along +dI/dx end below runs along -dI/dx
+RUN_PAIRS = [("mound", "scaled"), ("positive", "scaled"), ("mound", "literal"),
+             ("symmetric", "scaled")]
+RUN_SEEDS = jax.random.split(jax.random.key(7), 30)
+
+
+def _true_vs_reversed(phi, gradient):
+    """Rule 2 (c): 30 paired EDMO runs (N = 12, T = 60) on the ill-conditioned
+    quadratic of tests/test_mechanisms.py, D = 5, with the true finite-difference
+    light gradient and with its sign flipped (every objective value stays true).
+    Returns (pairs where the true run ends lower, pairs where the reversed one does)."""
+    from test_mechanisms import _quadratic_problem
+    cfg = edmo.Config(pop_size=12, max_iters=60, phototaxis_phi=phi, gradient_term=gradient)
+    runs = jax.jit(jax.vmap(lambda rev: jax.vmap(edmo.run, in_axes=(0, None, None))(
+        RUN_SEEDS, _quadratic_problem(rev), cfg)))
+    true, reversed_ = np.asarray(runs(jnp.array([False, True])).best_fitness)
+    return int(np.sum(true < reversed_)), int(np.sum(reversed_ < true))
+
+
+@pytest.fixture(scope="module")
+def whole_runs():
+    return {pair: _true_vs_reversed(*pair) for pair in RUN_PAIRS}
+
+
+@pytest.mark.parametrize("phi,gradient", [
+    pytest.param(phi, g, **FAILS) if (phi, g) in {("mound", "literal"), ("symmetric", "scaled")}
+    else (phi, g) for phi, g in RUN_PAIRS])
+def test_runs_along_the_light_gradient_end_below_runs_against_it(whole_runs, phi, gradient):
+    """Rule 2 (c), the check of issue 14's "Why" (a gradient that guides must make the
+    true gradient and a reversed one give different results): one-sided sign test
+    z >= 3 over 30 paired runs. The literal gradient term passes (a) and (b) through
+    the brightest member alone and fails here (14 of 30 when written); the symmetric
+    phi fails as in (a)."""
+    up, down = whole_runs[(phi, gradient)]
+    assert _sign_test_z(up, down) >= 3, (up, down)
+
+
+def test_default_readings_pass_every_bdfss_check(projections, discordant, whole_runs):
+    """The defaults are among the readings that pass rule 2 (a), (b) and (c)."""
     cfg = edmo.Config()
     pair = (cfg.phototaxis_phi, cfg.gradient_term)
     for v in projections[pair]:
         assert v.mean() > 5 * v.std(ddof=1) / np.sqrt(v.size)
     for objective in SMOOTH:
         assert _sign_test_z(*discordant[(objective, pair)]) >= 3
+    assert _sign_test_z(*whole_runs[pair]) >= 3
 
 
 # ------------------------------------------- sensitivity: "fine adjustments"

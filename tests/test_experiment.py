@@ -156,3 +156,24 @@ def test_shared_program_equals_separate_programs(uninterrupted, tmp_path):
         assert not ma["shared_program"] and mb["shared_program"]
         for k in ex.ARRAYS:
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_cells_of_some_labels_first_then_the_rest(uninterrupted, tmp_path):
+    """`labels=`: one call computes only the named algorithms' cells (the spec stays
+    the whole sweep's), a later call the rest; the result equals one uninterrupted
+    sweep, and each cell's json records the code that computed it."""
+    root = str(tmp_path / "split")
+    first = []
+    ex.run(tiny_sweep(algorithms=ALGOS), root, progress=False, labels=["P2"],
+           callback=lambda c, m: first.append(c.label))
+    assert first and set(first) == {"P2"}
+    rest = []
+    ex.run(tiny_sweep(algorithms=ALGOS), root, progress=False,
+           callback=lambda c, m: rest.append(c.label))
+    assert rest and set(rest) == {"PSO"}
+    _assert_same(_arrays(uninterrupted), _arrays(root))
+    for name in os.listdir(os.path.join(root, "cells")):
+        if name.endswith(".json"):
+            assert json.load(open(os.path.join(root, "cells", name)))["code"]
+    with pytest.raises(ValueError, match="valid labels"):
+        ex.run(tiny_sweep(algorithms=ALGOS), root, progress=False, labels=["CMA-ES"])

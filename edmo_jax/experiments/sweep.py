@@ -915,8 +915,14 @@ def configs(sweep: Sweep, dim: int) -> Dict[str, Tuple[Any, Any]]:
 def run(sweep: Sweep, out_dir: str, *, n_devices: Optional[int] = None,
         progress: bool = True, callback: Optional[Callable[[Cell, dict], None]] = None,
         stream=None, shared: bool = False,
-        claim_timeout_s: float = claims.TIMEOUT_S, cache=None) -> Store:
+        claim_timeout_s: float = claims.TIMEOUT_S, cache=None,
+        labels: Optional[Sequence[str]] = None) -> Store:
     """Run (or resume) `sweep` into `out_dir`; returns the store.
+
+    `labels`: compute only the cells of these algorithm labels in this call (the
+    others stay missing, for a later call; the spec is the whole sweep's). Each
+    cell's json records the code (`git_state`) that computed it, so a directory
+    filled by calls at several commits says which cell came from which.
 
     `cache`: JAX's persistent compilation cache during the sweep (`compile_cache`:
     default on, in `$EDMO_COMPILE_CACHE` or ~/.cache/edmo-jax; False turns it off;
@@ -945,11 +951,16 @@ def run(sweep: Sweep, out_dir: str, *, n_devices: Optional[int] = None,
                          "all processes compute every cell together (use one or the other)")
     with compile_cache(cache):
         return _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
-                    claim_timeout_s)
+                    claim_timeout_s, labels)
 
 
 def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
-         claim_timeout_s) -> Store:
+         claim_timeout_s, labels=None) -> Store:
+    if labels is not None:
+        unknown = sorted(set(labels) - {a.label for a in sweep.algorithms})
+        if unknown:
+            raise ValueError(f"labels {unknown} are not in the sweep; valid labels: "
+                             f"{[a.label for a in sweep.algorithms]}")
     pairs = sweep.problems()
     dims = sorted({d for _, d in pairs})
     all_configs = {d: configs(sweep, d) for d in dims}  # fail early, write nothing
@@ -964,6 +975,9 @@ def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
     check(all_configs, built)
     store = Store.open(out_dir, sweep, shared=shared)
     cells = sweep.cells()
+    if labels is not None:
+        cells = [c for c in cells if c.label in set(labels)]
+    code = git_state(versions())
     done = distributed.broadcast_from_main(np.array(
         store.reconcile(cells, stream) if distributed.is_main() else [0] * len(cells),
         dtype=np.int32)).astype(bool)
@@ -1007,7 +1021,7 @@ def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
             "shared_program": problem is not original,
             "devices": int(mesh.devices.size), "processes": jax.process_count(),
             "device_kind": mesh.devices.flat[0].device_kind,
-            "padded_runs": n_pad,
+            "padded_runs": n_pad, "code": code,
         }
         if shared:
             meta["worker"] = f"{claims.HOST}:{os.getpid()}"

@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("ablation", help="EDMO against its single-strategy variants",
                        description="The paper's ablation (Table 4): EDMO, DMO, LDMO, DDMO, "
-                       "BDMO on CEC2017 D = 30 (preset paper-ablation), with the ablation "
+                       "BDMO and the pairs LDDMO, LBDMO, DBDMO on CEC2017 D = 30 (preset paper-ablation), with the ablation "
                        "factor gamma of Eq. 21. --algorithms replaces the variants; EDMO, "
                        "the reference, is added first when missing.")
     p.add_argument("--suite", default=None)

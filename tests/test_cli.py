@@ -85,7 +85,8 @@ def test_presets():
     assert s.reference_label == "EDMO"
     assert s.resolved_functions() == (1,) + tuple(range(3, 31))
     ab = protocols.get("paper-ablation")
-    assert [a.label for a in ab.algorithms] == ["EDMO", "DMO", "LDMO", "DDMO", "BDMO"]
+    assert [a.label for a in ab.algorithms] == ["EDMO", "DMO", "LDMO", "DDMO", "BDMO", "LDDMO", "LBDMO",
+                                                "DBDMO"]
     peep = protocols.get("paper-peep")
     assert [dict(a.options)["peep"] for a in peep.algorithms] == [1, 2, 3, 4]
     assert peep.reference_label == "EDMO[peep=2]"

@@ -24,7 +24,8 @@ PAPER_RUNS = 30
 PAPER_ALGORITHMS = ("QANA", "SMO", "IAO", "CMA-ES", "L-SHADE", "LSHADE-cnEpSin", "GSA", "IPO",
                     "MSMA", "GWCA", "OMA", "DMO", "BDMSAO", "EDMO")
 RUN_BASELINES = ("CMA-ES", "L-SHADE", "LSHADE-cnEpSin", "GSA", "PSO", "DE", "GD-Adam")
-ABLATION = ("EDMO", "DMO", "LDMO", "DDMO", "BDMO")
+# Table 4's single-strategy variants, and the pairs its text discusses (Section 5.3).
+ABLATION = ("EDMO", "DMO", "LDMO", "DDMO", "BDMO", "LDDMO", "LBDMO", "DBDMO")
 PEEP = tuple(f"EDMO[peep={p}]" for p in (1, 2, 3, 4))
 
 # `edmo run`: EDMO, DMO and the general-purpose baselines, CEC2020 at D = 10, 30 runs,
@@ -58,7 +59,7 @@ PRESETS: Dict[str, Tuple[str, Callable[[], Sweep]]] = {
                            lambda: _paper("cec2017", 100, "paper-cec2017-d100")),
     "paper-cec2020-d10": ("Table 7: CEC2020 F1-F10, D = 10, paper's algorithms",
                           lambda: _paper("cec2020", 10, "paper-cec2020-d10")),
-    "paper-ablation": ("Table 4: EDMO, DMO, LDMO, DDMO, BDMO on CEC2017, D = 30",
+    "paper-ablation": ("Table 4: EDMO, DMO, LDMO, DDMO, BDMO and the pairs on CEC2017, D = 30",
                        lambda: _paper("cec2017", 30, "paper-ablation", ABLATION)),
     "paper-peep": ("Table 2: EDMO with peep = 1, 2, 3, 4 on CEC2017, D = 30",
                    lambda: _paper("cec2017", 30, "paper-peep", PEEP, "EDMO[peep=2]")),

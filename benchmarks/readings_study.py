@@ -35,19 +35,19 @@ OUT = ROOT / "docs" / "results" / "readings"
 REFERENCE = "EDMO-v0.1"
 
 # label -> algorithm spec; each variant of EDMO changes one reading of the
-# defaults, plus the combinations that matter (the old readings with the issue's
-# U(0, 1) factor; the chosen factor with both old, scaled terms).
+# defaults (docs/algorithm.md, "The choice"), plus the combinations that matter:
+# the old readings with the U(0, 1) factor, and the first choice of the
+# rule before its test (c) (gradient:literal, the literal gradient term).
 VARIANTS = {
     "EDMO-v0.1": "EDMO-v0.1",
     "EDMO": "EDMO",
-    "gradient:scaled": "EDMO[gradient_term=scaled]",
+    "gradient:literal": "EDMO[gradient_term=literal]",
     "phi:positive": "EDMO[phototaxis_phi=positive]",
+    "phi:symmetric": "EDMO[phototaxis_phi=symmetric]",
     "v0.1+phi:positive": "EDMO-v0.1[phototaxis_phi=positive]",
     "olobl_init:off": "EDMO[olobl_init=false]",
     "energy:fitness": "EDMO[tunnel_energy=fitness]",
-    "phi:symmetric": "EDMO[phototaxis_phi=symmetric]",
     "alpha:scaled": "EDMO[alpha_term=scaled]",
-    "terms:scaled": "EDMO[gradient_term=scaled,alpha_term=scaled]",
     "direction:convex": "EDMO[direction=convex]",
 }
 BUDGETS = {"iterations": ex.Budget(pop_size=50, max_iters=500),

@@ -180,6 +180,9 @@ NOTES = {
                "optima 100 and 1100: those two rows are not reliable.",
 }
 
+# Table 6: every row (shifted, F27-F30 duplicated); Table 7: F1 and F2.
+SUSPECT = {"Table 6": (1,) + tuple(range(3, 31)), "Table 7": (1, 2)}
+
 
 def _dict_text(values: Dict[str, Dict[int, tuple]]) -> str:
     out = ["{"]
@@ -238,6 +241,12 @@ def render(tables: Dict[int, dict]) -> str:
         notes.append("    ),")
     notes.append("}")
     parts.append("\n".join(notes) + "\n")
+    suspect = ["# The functions whose printed rows are suspect (report.paper_comparison shows them",
+               "# but leaves them out of its agreement counts).", "SUSPECT = {"]
+    for name, fns in SUSPECT.items():
+        suspect += [f"    {name!r}: ("] + _packed([f"{f}," for f in fns], "        ") + ["    ),"]
+    suspect.append("}")
+    parts.append("\n".join(suspect) + "\n")
     return "\n\n".join(parts)
 
 

@@ -561,3 +561,16 @@ NOTES = {
         'optima 100 and 1100: those two rows are not reliable.'
     ),
 }
+
+
+# The functions whose printed rows are suspect (report.paper_comparison shows them
+# but leaves them out of its agreement counts).
+SUSPECT = {
+    'Table 6': (
+        1, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 28, 29, 30,
+    ),
+    'Table 7': (
+        1, 2,
+    ),
+}

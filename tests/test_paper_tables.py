@@ -7,6 +7,7 @@ import os
 import pytest
 
 from edmo_jax.experiments import paper_tables as P
+from edmo_jax.experiments import report
 from edmo_jax.experiments.protocols import PAPER_ALGORITHMS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -122,3 +123,100 @@ def test_parser_refuses_what_it_does_not_expect(edit, match):
     assert bad != SMALL
     with pytest.raises(ValueError, match=match):
         T.parse_table(bad.splitlines(), 5, "cec2017")
+
+
+# ------------------------------------------------------------ report.paper_comparison
+def _sweep_with_errors(root, suite, dim, errors, runs=30, pop_size=50, max_iters=500):
+    """A results directory written through the store: algorithm a's runs on function f
+    all end at error errors[a][f] (f = f* + error, f* from the registry)."""
+    import numpy as np
+    import problems
+    from edmo_jax.experiments import sweep as ex
+    labels = tuple(errors)
+    functions = tuple(sorted({f for e in errors.values() for f in e}))
+    sweep = ex.Sweep(suite=suite, algorithms=labels, dims=(dim,), functions=functions,
+                     runs=runs, budget=ex.Budget(pop_size=pop_size, max_iters=max_iters),
+                     seed=0, reference=labels[0])
+    store = ex.Store.open(str(root), sweep)
+    for cell in sweep.cells():
+        opt = problems.make(suite, cell.function, dim).optimum
+        final = np.full(runs, opt + errors[cell.label][cell.function])
+        curve = np.repeat(final[:, None], 3, axis=1)
+        arrays = {"best_fitness": final, "best_position": np.zeros((runs, dim)),
+                  "curve": curve, "evals": np.tile([10, 20, 30], (runs, 1)),
+                  "n_evals": np.full(runs, 30), "evals_by_phase": np.ones((runs, 1)),
+                  "initial_best": curve[:, 0], "n_nonfinite": np.zeros(runs, int),
+                  "key_data": ex.run_keys(0, suite, cell.function, dim, runs)}
+        meta = {"cell": cell.id, "label": cell.label, "suite": suite,
+                "function": cell.function, "dim": dim, "optimum": opt, "runs": runs,
+                "n_evals": {"min": 30, "max": 30, "mean": 30.0},
+                "compile_s": 1.0, "run_s": 0.5}
+        store.write_cell(cell, arrays, meta)
+    return ex.load(str(root))
+
+
+def _row(text, label, function):
+    """The cells of the detail row of (label, function)."""
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[:2] == [label, function]:
+            return cells
+    raise AssertionError(f"no row {label} {function}")
+
+
+def test_paper_error_and_ratio():
+    # the paper prints 5 significant digits: 9.0000E+02 is 900 to within 0.005
+    assert report.paper_error(900.0, 900.0) == (0.0, 0.005)
+    err, res = report.paper_error(719.16, 700.0)
+    assert err == pytest.approx(19.16) and res == pytest.approx(0.005)
+    assert report.paper_ratio(38.32, 19.16, 0.005)[:2] == (pytest.approx(2.0), True)
+    assert report.paper_ratio(191.7, 19.16, 0.005)[1] is False      # just over 10x
+    assert report.paper_ratio(1.9, 19.16, 0.005)[1] is False        # just under 1/10
+    assert report.paper_ratio(1.92, 19.16, 0.005)[1] is True
+    # a paper error at f* to printed precision: no ratio; agreement below 10 x 0.005
+    assert report.paper_ratio(0.04, 0.0, 0.005)[:2] == (None, True)
+    assert report.paper_ratio(0.06, 0.0, 0.005)[:2] == (None, False)
+    # below f* (Table 6's F27-F29): no verdict
+    assert report.paper_ratio(1.0, -2071.35, 0.005) == (None, None, "paper below f*")
+
+
+@pytest.fixture(scope="module")
+def cec2020(tmp_path_factory):
+    # Table 7: EDMO F3 719.16, F4 1900.8, F5 1724.0; GSA F3 727.56, F4 1904.4, F5 393620
+    return _sweep_with_errors(tmp_path_factory.mktemp("c20"), "cec2020", 10, {
+        "EDMO": {1: 1e-3, 3: 2 * 19.16, 4: 0.2, 5: 480.0},    # ratios 2, 0.25, 20
+        "GSA": {1: 1.0, 3: 2756.0, 4: 0.22, 5: 391920.0},     # ratios 100, 0.05, 1
+        "PSO": {1: 1.0, 3: 1.0, 4: 1.0, 5: 1.0}})             # not in the paper
+
+
+def test_comparison_on_errors_with_ratios_and_flag(cec2020):
+    text = report.paper_comparison(cec2020, 10)
+    assert "Table 7" in text and "| PSO |" not in text
+    f3 = _row(text, "EDMO", "CEC2020-F3")
+    assert f3[2:5] == [report.fmt(38.32), report.fmt(719.16 - 700.0), "2"]
+    assert _row(text, "EDMO", "CEC2020-F5")[4] == "**20**"          # more than 10x: bold
+    assert _row(text, "GSA", "CEC2020-F4")[2:5] == [report.fmt(0.22), report.fmt(4.4),
+                                                    "**0.05**"]
+    assert "7.1916E+02" not in text  # never the biased f
+    # F1 is a suspect row of Table 7: shown, not counted
+    assert _row(text, "EDMO", "CEC2020-F1")[5] == "suspect row"
+    edmo, gsa = _row(text, "EDMO", "2 of 3"), _row(text, "GSA", "1 of 3")
+    assert edmo[2] == "1 of 3" and edmo[3] == "2" and edmo[-1] == ""
+    assert gsa[3] == "1" and gsa[6] == "11.04"    # the paper's own Friedman average
+    assert gsa[-1] == "**ours differs by more than 10x on 2 of 3: to investigate**"
+    assert "Caution" not in text  # N = 50, T = 500, 30 runs: the paper's protocol
+
+
+def test_comparison_of_any_subset(tmp_path):
+    res = _sweep_with_errors(tmp_path / "one", "cec2017", 30, {"CMA-ES": {9: 0.06, 4: 20.0}},
+                             runs=2, pop_size=10, max_iters=3)
+    text = report.paper_comparison(res, 30)
+    assert "Caution" in text and "Table 5" in text
+    # Table 5 prints CMA-ES F9 as 9.0000E+02: at f* to 0.005, and 0.06 > 10 x 0.005
+    assert _row(text, "CMA-ES", "CEC2017-F9")[4:] == ["**—**", "paper at f* (to 5E-03)"]
+    assert _row(text, "CMA-ES", "CEC2017-F4")[2:5] == [report.fmt(20.0), report.fmt(23.3),
+                                                       "0.858"]
+    assert _row(text, "CMA-ES", "1 of 2")[-1] == ""   # one of two is not most
+    none = _sweep_with_errors(tmp_path / "none", "cec2017", 30, {"PSO": {4: 1.0}}, runs=2,
+                              pop_size=10, max_iters=3)
+    assert report.paper_comparison(none, 30) is None

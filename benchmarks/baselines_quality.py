@@ -122,19 +122,21 @@ def cmd_paper(args):
     for fnum in args.functions or ALL:
         p = problems.make("cec2017", fnum, dim=args.dim)
         row = dict(function=fnum)
+        row["optimum"] = float(p.optimum)
         for name in names:
             m, c = algos[name]
             best, n = _vmapped(m, p, c, args.seeds)
-            row[name] = float(best.mean())
+            row[name] = float(best.mean()) - row["optimum"]  # errors, never biased f
             row[name + "_evals"] = int(n[0])
         rows.append(row)
         print(row, flush=True)
     print(f"\nEDMO paper protocol (N = 50, 25000 evaluations), CEC2017 d = {args.dim}, "
-          f"{args.seeds} seeds: mean best f (ours / paper Table 5)\n")
+          f"{args.seeds} seeds: mean error f - f* (ours / paper Table 5's Ave - f*)\n")
     print("| F | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))
     for r in rows:
-        cells = [f"{r[n]:.4e} / {CEC2017_D30[n][r['function']][0]:.4e}" for n in names]
+        cells = [f"{r[n]:.4e} / {CEC2017_D30[n][r['function']][0] - r['optimum']:.4e}"
+                 for n in names]
         print(f"| F{r['function']} | " + " | ".join(cells) + " |")
     return rows
 

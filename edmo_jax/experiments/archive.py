@@ -1,0 +1,366 @@
+"""A compact archive of a results directory: exactly what `report` reads, in one file.
+
+    from edmo_jax.experiments import archive, sweep
+    arc = archive.pack(sweep.load("out/"))        # in memory, from the cells
+    archive.save(arc, "out/archive.npz")           # one file, small enough to commit
+    arc = archive.load("out/archive.npz")          # the same object, without the cells
+
+The cells of a sweep hold every run's whole curve and position (megabytes per
+cell); a report needs much less. The archive keeps, for the cells that verify:
+
+    per run   best_fitness and the optimum (so the error f - f*), initial_best,
+              n_evals, evals_by_phase (zero past the cell's phases), n_nonfinite
+              (float64 / int64, as in the cells: tables from an archive equal
+              tables from the cells, bit for bit)
+    per cell  the convergence band: at BAND_POINTS iterations linearly spaced from
+              the first to the last (every iteration of a shorter run), the median
+              over runs of the cumulative evaluations and the 25th, 50th and 75th
+              percentiles of the best-so-far error (float32; what the plots draw)
+    per run   the best-so-far error on a fixed grid of evaluation counts (float32):
+              at each grid count g, the error after the last iteration that had
+              spent at most g evaluations (the initial population counts, as the
+              point (its evaluations, initial_best) before the first iteration);
+              NaN where a run had not finished its first step. The grid of a
+              dimension: the counts round(10 ** (k / GRID_PER_DECADE)), k integer,
+              between the smallest first count and the largest n_evals of the
+              dimension, and the sweep's evaluation budget at that dimension when it
+              has one (so an evaluation-budget sweep is compared at its budget).
+    the sweep the manifest (spec, versions, reference), with as cell entries the
+              archived cells' own metadata; the state of every cell that is not in
+              the archive ("missing" / "damaged" and why), for --partial.
+
+Format: a zip of .npy members (so `np.load` reads it as an .npz), written with
+fixed timestamps (the same results give the same bytes), with a member `meta`
+(UTF-8 JSON) and a member `sha256`, the checksum of every other member's bytes;
+`load` refuses a truncated or altered archive with a one-line ValueError naming it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import os
+import weakref
+import zipfile
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from edmo_jax.experiments import sweep as experiment
+from edmo_jax.experiments.sweep import Cell
+
+FORMAT = 1
+FILE = "archive.npz"
+BAND_POINTS = 50
+GRID_PER_DECADE = 4
+INIT_PHASE = "init"  # the phase whose evaluations are the initial population's
+_FIXED_TIME = (1980, 1, 1, 0, 0, 0)  # zip timestamps: the same archive, the same bytes
+PER_RUN = ("best_fitness", "initial_best", "n_evals", "n_nonfinite")
+
+
+# ---------------------------------------------------------------------- the archive
+class Archive:
+    """The archived results, read as `sweep.Results` reads a directory (the same
+    attributes and accessors: `errors`, `fitness`, `optimum`, `cell`, `has`,
+    `complete`, `missing`...), plus the convergence band and the evaluation grid."""
+
+    def __init__(self, arrays: Dict[str, np.ndarray], meta: dict, path: str = "",
+                 reference: Optional[str] = None):
+        self.arrays, self.meta, self.root = arrays, meta, path
+        self.manifest = meta["manifest"]
+        spec = self.spec = self.manifest["spec"]
+        self.suite = spec["suite"]
+        self.functions = tuple(spec["functions"])
+        if "problem_dims" in spec:  # a suite with a fixed dimension per function
+            self.problems = tuple((int(f), int(d)) for f, d in spec["problem_dims"])
+            self.dims = tuple(sorted({d for _, d in self.problems}))
+        else:
+            self.dims = tuple(spec["dims"])
+            self.problems = tuple((f, d) for d in self.dims for f in self.functions)
+        self.labels = tuple(a["label"] for a in spec["algorithms"])
+        self.runs = spec["runs"]
+        if reference is not None and reference not in self.labels:
+            raise ValueError(f"reference {reference!r} is not among the algorithms of "
+                             f"{path or 'the archive'}: {list(self.labels)}")
+        self.reference = reference or self.manifest.get("reference") or self.labels[0]
+        self.name = self.manifest.get("name", "")
+        self._row = {cid: i for i, cid in enumerate(meta["cells"])}
+        self._grids = {int(d): np.asarray(g, dtype=np.int64) for d, g in meta["grids"].items()}
+
+    def _index(self, label: str, function: int, dim: int) -> int:
+        cid = Cell(label, self.suite, function, dim).id
+        if cid not in self._row:
+            state, why = self.status(label, function, dim)
+            raise ValueError(f"cell {cid} of {self.root or 'the archive'} is {state}" +
+                             (f": {why}" if why else "") + "; run the sweep again to "
+                             "compute it, then rebuild the report from its directory")
+        return self._row[cid]
+
+    # Results' interface
+    def dim_of(self, function: int) -> int:
+        dims = [d for f, d in self.problems if f == function]
+        if len(dims) != 1:
+            raise ValueError(f"function {function} has dimensions {dims} in this sweep")
+        return dims[0]
+
+    def status(self, label: str, function: int, dim: int) -> Tuple[str, str]:
+        cid = Cell(label, self.suite, function, dim).id
+        if cid in self._row:
+            return "done", ""
+        state, why = self.meta["status"].get(cid, ("missing", ""))
+        return state, why
+
+    def has(self, label: str, function: int, dim: int) -> bool:
+        return Cell(label, self.suite, function, dim).id in self._row
+
+    def missing(self, dim: Optional[int] = None) -> List[Tuple[Cell, str, str]]:
+        out = []
+        for f, d in self.problems:
+            if dim is not None and d != dim:
+                continue
+            for a in self.labels:
+                state, why = self.status(a, f, d)
+                if state != "done":
+                    out.append((Cell(a, self.suite, f, d), state, why))
+        return out
+
+    def complete(self, dim: int) -> Tuple[Tuple[str, ...], Tuple[int, ...]]:
+        fns = tuple(f for f in self.functions if all(self.has(a, f, dim) for a in self.labels))
+        return self.labels, fns
+
+    def cell(self, label: str, function: int, dim: int) -> Tuple[dict, dict]:
+        """The per-run arrays of a cell and its metadata (no curves, no positions)."""
+        i = self._index(label, function, dim)
+        meta = self.manifest["cells"][Cell(label, self.suite, function, dim).id]
+        n_phases = len(meta.get("phases", ())) or self.arrays["evals_by_phase"].shape[2]
+        arrays = {k: self.arrays[k][i] for k in PER_RUN}
+        arrays["evals_by_phase"] = self.arrays["evals_by_phase"][i, :, :n_phases]
+        return arrays, meta
+
+    def optimum(self, label: str, function: int, dim: int) -> float:
+        return float(self.arrays["optimum"][self._index(label, function, dim)])
+
+    def fitness(self, label: str, function: int, dim: int) -> np.ndarray:
+        return self.arrays["best_fitness"][self._index(label, function, dim)]
+
+    def errors(self, label: str, function: int, dim: int) -> np.ndarray:
+        """Final error f - f* per run (float64, as `Results.errors`)."""
+        return self.fitness(label, function, dim) - self.optimum(label, function, dim)
+
+    def n_evals(self, label: str, function: int, dim: int) -> np.ndarray:
+        return self.arrays["n_evals"][self._index(label, function, dim)]
+
+    # the archive's own
+    def band(self, label: str, function: int, dim: int):
+        """(iterations, median evaluations, q25, median, q75 of the error) at the
+        band's iterations (1-based)."""
+        i = self._index(label, function, dim)
+        it = self.arrays["band_iteration"][i]
+        n = int(np.count_nonzero(it))
+        evals, q25, q50, q75 = self.arrays["band"][i, :, :n]
+        return it[:n], evals, q25, q50, q75
+
+    def grid(self, dim: int) -> np.ndarray:
+        """The evaluation counts at which every run's best-so-far error is kept."""
+        return self._grids[dim]
+
+    def at_evaluations(self, label: str, function: int, dim: int,
+                       evals: float) -> Tuple[Optional[int], np.ndarray]:
+        """(g, errors): every run's best-so-far error at g, the last grid count
+        <= `evals` (None and NaNs when the grid starts above `evals`)."""
+        grid = self.grid(dim)
+        k = int(np.searchsorted(grid, evals, side="right")) - 1
+        i = self._index(label, function, dim)
+        if k < 0:
+            return None, np.full(self.runs, np.nan)
+        return int(grid[k]), self.arrays["grid_error"][i, :, k].astype(np.float64)
+
+
+# --------------------------------------------------------------------------- pack
+def _band(curve: np.ndarray, evals: np.ndarray, optimum: float, points: int):
+    t = curve.shape[1]
+    it = np.unique(np.round(np.linspace(1, t, min(points, t))).astype(np.int64))
+    err = curve[:, it - 1] - optimum
+    q25, q50, q75 = np.percentile(err, [25, 50, 75], axis=0)
+    return it, np.stack([np.median(evals[:, it - 1], axis=0), q25, q50, q75])
+
+
+def _steps(arrays: dict, meta: dict, optimum: float) -> Tuple[np.ndarray, np.ndarray]:
+    """Every run's (cumulative evaluations, best-so-far error) after the initial
+    population (when the cell names its init phase) and after each iteration."""
+    counts = np.asarray(arrays["evals"], dtype=np.int64)
+    errors = np.asarray(arrays["curve"], dtype=np.float64) - optimum
+    phases = list(meta.get("phases", ()))
+    if INIT_PHASE in phases:
+        init = np.asarray(arrays["evals_by_phase"])[:, phases.index(INIT_PHASE)]
+        counts = np.concatenate([init[:, None].astype(np.int64), counts], axis=1)
+        first = np.asarray(arrays["initial_best"], dtype=np.float64) - optimum
+        errors = np.concatenate([first[:, None], errors], axis=1)
+    return counts, errors
+
+
+def evaluation_grid(lo: int, hi: int, budget: Optional[int] = None,
+                    per_decade: int = GRID_PER_DECADE) -> np.ndarray:
+    """round(10 ** (k / per_decade)) within [lo, hi], and `budget` when inside."""
+    lo, hi = max(int(lo), 1), max(int(hi), 1)
+    ks = range(math.floor(per_decade * math.log10(lo)), math.ceil(per_decade *
+                                                                  math.log10(hi)) + 1)
+    pts = {int(round(10 ** (k / per_decade))) for k in ks}
+    if budget is not None:
+        pts.add(int(budget))
+    return np.array(sorted(p for p in pts if lo <= p <= hi), dtype=np.int64)
+
+
+def _at_grid(counts: np.ndarray, errors: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """(R, len(grid)): the error after the last step with counts <= g (NaN: none)."""
+    k = np.sum(counts[:, None, :] <= grid[None, :, None], axis=2) - 1  # counts ascend
+    vals = np.take_along_axis(errors, np.maximum(k, 0), axis=1)
+    return np.where(k >= 0, vals, np.nan)
+
+
+def pack(results, band_points: int = BAND_POINTS) -> Archive:
+    """The archive of a `sweep.Results` (the cells that verify), in memory."""
+    done = [(a, f, d) for f, d in results.problems for a in results.labels
+            if results.has(a, f, d)]
+    status = {c.id: [state, why] for c, state, why in results.missing()}
+    cells = {key: results.cell(*key) for key in done}
+    opts = {key: results.optimum(*key) for key in done}
+    steps = {key: _steps(*cells[key], opts[key]) for key in done}
+    budget = experiment.Budget(**results.spec["budget"])
+    grids = {}
+    for d in results.dims:
+        at = [steps[k] for k in done if k[2] == d]
+        if at:
+            grids[d] = evaluation_grid(min(int(c[:, 0].min()) for c, _ in at),
+                                       max(int(c[:, -1].max()) for c, _ in at),
+                                       budget.max_evals_at(d))
+    C, R = len(done), results.runs
+    G = max([len(g) for g in grids.values()] + [1])
+    P = max([np.shape(cells[k][0]["evals_by_phase"])[1] for k in done] + [1])
+    bands = {k: _band(np.asarray(cells[k][0]["curve"], np.float64),
+                      np.asarray(cells[k][0]["evals"], np.float64), opts[k], band_points)
+             for k in done}
+    K = max([len(it) for it, _ in bands.values()] + [1])
+    arrays = {
+        "optimum": np.array([opts[k] for k in done], dtype=np.float64).reshape(C),
+        "best_fitness": np.zeros((C, R)), "initial_best": np.zeros((C, R)),
+        "n_evals": np.zeros((C, R), np.int64), "n_nonfinite": np.zeros((C, R), np.int64),
+        "evals_by_phase": np.zeros((C, R, P), np.int64),
+        "band_iteration": np.zeros((C, K), np.int32),
+        "band": np.full((C, 4, K), np.nan, np.float32),
+        "grid_error": np.full((C, R, G), np.nan, np.float32),
+    }
+    for i, k in enumerate(done):
+        a = cells[k][0]
+        for name in PER_RUN:
+            arrays[name][i] = a[name]
+        ebp = np.asarray(a["evals_by_phase"])
+        arrays["evals_by_phase"][i, :, :ebp.shape[1]] = ebp
+        it, band = bands[k]
+        arrays["band_iteration"][i, :len(it)] = it
+        arrays["band"][i, :, :len(it)] = band
+        g = grids[k[2]]
+        arrays["grid_error"][i, :, :len(g)] = _at_grid(*steps[k], g)
+    manifest = dict(results.manifest)
+    manifest["cells"] = {Cell(a, results.suite, f, d).id: cells[(a, f, d)][1]
+                         for a, f, d in done}
+    meta = {"format": FORMAT, "manifest": manifest,
+            "cells": [Cell(a, results.suite, f, d).id for a, f, d in done],
+            "status": status, "grids": {str(d): g.tolist() for d, g in grids.items()},
+            "band_points": band_points, "grid_per_decade": GRID_PER_DECADE}
+    # Through JSON once, so an archive in memory equals the same archive loaded.
+    meta = json.loads(json.dumps(meta, default=experiment._json_default))
+    return Archive(arrays, meta, getattr(results, "root", ""), results.reference)
+
+
+_PACKED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def of(results) -> Archive:
+    """`results` as an archive: itself, or a `sweep.Results` packed (once)."""
+    if isinstance(results, Archive):
+        return results
+    if results not in _PACKED:
+        _PACKED[results] = pack(results)
+    return _PACKED[results]
+
+
+# ------------------------------------------------------------------ save and load
+def _npy(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, np.ascontiguousarray(a), allow_pickle=False)
+    return buf.getvalue()
+
+
+def _checksum(members: Dict[str, bytes]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(members):
+        h.update(name.encode() + b"\0" + len(members[name]).to_bytes(8, "little"))
+        h.update(members[name])
+    return h.hexdigest()
+
+
+def save(arc: Archive, path: str) -> str:
+    """Write `arc` to `path` (temporary name, then renamed); returns `path`."""
+    members = {f"{k}.npy": _npy(v) for k, v in sorted(arc.arrays.items())}
+    members["meta.npy"] = _npy(np.frombuffer(json.dumps(
+        arc.meta, sort_keys=True, separators=(",", ":")).encode(), dtype=np.uint8))
+    members["sha256.npy"] = _npy(np.frombuffer(_checksum(members).encode(), dtype=np.uint8))
+
+    def write(fh):
+        with zipfile.ZipFile(fh, "w") as z:
+            for name, data in members.items():
+                info = zipfile.ZipInfo(name, date_time=_FIXED_TIME)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                z.writestr(info, data, compresslevel=9)
+
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    experiment._atomic_write(path, write)
+    return path
+
+
+def load(path: str, reference: Optional[str] = None) -> Archive:
+    """The archive at `path`; a damaged or foreign file is a one-line ValueError."""
+    def bad(why):
+        return ValueError(f"{path}: {why}; rebuild it with `edmo report` from the "
+                          "results directory, or restore it from the repository")
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            members = {i.filename: z.read(i.filename) for i in z.infolist()}
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as e:
+        raise bad(f"not a readable archive ({type(e).__name__}: {e}); truncated?") from None
+    except Exception as e:  # noqa: BLE001  (zlib errors on corrupted data)
+        raise bad(f"not a readable archive ({type(e).__name__}: {e})") from None
+    if "sha256.npy" not in members or "meta.npy" not in members:
+        raise bad("not an edmo results archive (no meta or sha256 member)")
+    try:
+        def read(name):
+            return np.lib.format.read_array(io.BytesIO(members[name]), allow_pickle=False)
+        recorded = bytes(read("sha256.npy")).decode()
+        if _checksum({k: v for k, v in members.items() if k != "sha256.npy"}) != recorded:
+            raise bad("its contents do not match the checksum it records (altered or "
+                      "damaged)")
+        meta = json.loads(bytes(read("meta.npy")).decode())
+        arrays = {k[:-4]: read(k) for k in members if k not in ("meta.npy", "sha256.npy")}
+    except ValueError as e:
+        if str(e).startswith(path):
+            raise
+        raise bad(f"a member cannot be read ({e})") from None
+    if meta.get("format") != FORMAT:
+        raise bad(f"archive format {meta.get('format')!r}, this code reads {FORMAT}")
+    return Archive(arrays, meta, path, reference)
+
+
+def locate(path: str) -> Optional[str]:
+    """The archive a report source names: `path` itself when it is a file, or the
+    archive a folder holds when it holds no cell; None for a results directory."""
+    if os.path.isfile(path):
+        return path
+    cells = os.path.join(path, experiment.CELLS)
+    has_cells = os.path.isdir(cells) and any(n.endswith(".json") for n in os.listdir(cells))
+    candidate = os.path.join(path, FILE)
+    return candidate if os.path.isfile(candidate) and not has_cells else None

@@ -8,6 +8,7 @@
     edmo engineering --problems 1 2 3 --runs 30 --out results/engineering
     edmo uav --scenario both --algorithms EDMO DMO PSO --out results/uav
     edmo report results/cec2020       # rebuild tables and plots from saved results
+    edmo report docs/results/cec2017_d30/archive.npz --out /tmp/r   # from the archive alone
     edmo report results/part --partial   # an unfinished sweep: what is missing, and
                                          # the ranks of the complete functions only
     edmo --version
@@ -135,10 +136,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_ablation, make_sweep=ablation_sweep)
 
     p = sub.add_parser("report", help="rebuild tables and plots from saved results",
-                       description="Rebuild report.md, tables/ and plots/ of a results "
-                       "directory.")
-    p.add_argument("dir", help="results directory (with manifest.json)")
-    p.add_argument("--out", default=None, help="write the report here (default: DIR)")
+                       description="Rebuild archive.npz, report.md, tables/ and plots/ of a "
+                       "results directory, or rebuild report.md, tables/ and plots/ from an "
+                       "archive alone (the compact file a report writes, small enough to "
+                       "commit). Every table and plot is made from the archive.")
+    p.add_argument("dir", help="results directory (with manifest.json and cells/), or an "
+                               "archive.npz, or a folder holding one and no cells")
+    p.add_argument("--out", default=None,
+                   help="write the report here (default: DIR, or the archive's folder)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--formats", nargs="+", default=["png", "pdf"])
     p.add_argument("--dpi", type=int, default=110, help="resolution of the PNGs")

@@ -22,8 +22,13 @@ def test_main_table_layout(root):
     assert t.header == ["Function", "Metric", "EDMO", "DMO", "PSO"]
     firsts = [r[0] for r in t.rows]
     assert firsts == ["TINY-F1", "", "TINY-F2", "", "Friedman mean rank", "Overall rank",
-                      "+/=/- (signed-rank)", "+/=/- (rank-sum)"]
+                      "+/=/- (signed-rank)", "+/=/- (rank-sum)", "+/=/- (signed-rank)",
+                      "Evaluations per run"]
     assert [r[1] for r in t.rows[:4]] == ["Ave", "Std", "Ave", "Std"]
+    # every verdict names its budget; the evaluations each spent are beside them
+    assert [r[1] for r in t.rows[4:]] == ["equal iterations (T = 6)"] * 4 + [
+        "equal evaluations", "median"]
+    assert t.rows[8][2] == ["—", "2/0/0", "2/0/0"] and t.rows[9][2] == ["60"] * 3
     ave = t.rows[0]
     assert ave[3] == [True, False, False]  # EDMO has the lowest mean: bold
     assert ave[2][0] == report.fmt(res.errors("EDMO", 1, 3).mean())
@@ -46,7 +51,9 @@ def test_gamma_table(root):
     assert g.header == ["Function", "", "DMO"]
     f_edmo = res.fitness("EDMO", 1, 3).mean()
     f_dmo = res.fitness("DMO", 1, 3).mean()
-    assert g.rows[0][2] == [f"{f_edmo / f_dmo:.2f}"]
+    assert g.rows[0][1] == "gamma (f)" and g.rows[0][2] == [f"{f_edmo / f_dmo:.2f}"]
+    e_edmo, e_dmo = res.errors("EDMO", 1, 3).mean(), res.errors("DMO", 1, 3).mean()
+    assert g.rows[1][1] == "gamma (f - f*)" and g.rows[1][2] == [f"{e_edmo / e_dmo:.2f}"]
 
 
 def test_build_writes_everything(root, tmp_path):
@@ -55,7 +62,8 @@ def test_build_writes_everything(root, tmp_path):
     names = {os.path.relpath(p, out) for k in written for p in written[k]}
     assert {"report.md", "tables/summary_D3.md", "tables/summary_D3.csv",
             "tables/summary_D3.tex", "tables/details_D3.csv", "tables/runs_D3.csv",
-            "tables/gamma_D3.md", "plots/friedman_D3.png", "plots/convergence_iterations_D3.png",
+            "tables/gamma_D3.md", "tables/equal_evals_D3.csv", "archive.npz",
+            "plots/friedman_D3.png", "plots/convergence_iterations_D3.png",
             "plots/convergence_evaluations_D3.png", "plots/box_D3.png"} <= names
     text = open(os.path.join(out, "report.md")).read()
     assert "Friedman test over 2 functions and 3 algorithms" in text

@@ -7,7 +7,8 @@ Every function returns a `matplotlib.figure.Figure`; `save(fig, path_stem)` writ
 Convergence curves show the median over runs of the best-so-far error `f - f*`
 after each iteration and its interquartile band, on a log scale, against
 iterations or against evaluations (the median over runs of the cumulative count
-at each iteration). Errors below 1e-8 are drawn at 1e-8 (the CEC convention
+at each iteration), at the iterations the archive keeps (`archive.BAND_POINTS`,
+every iteration of a shorter run); a `sweep.Results` is drawn through its archive. Errors below 1e-8 are drawn at 1e-8 (the CEC convention
 counts them as zero).
 """
 
@@ -22,6 +23,8 @@ from typing import Optional, Sequence
 # picks a non-interactive backend by itself; the `edmo` CLI selects Agg.
 import matplotlib.pyplot as plt
 import numpy as np
+
+from edmo_jax.experiments import archive
 
 FLOOR = 1e-8
 XAXES = ("iterations", "evaluations")
@@ -40,14 +43,10 @@ def _draw_convergence(ax, results, function: int, dim: int, x: str, labels, lege
     if x not in XAXES:
         raise ValueError(f"x must be one of {XAXES}, got {x!r}")
     for a in _labels(results, labels, function, dim):
-        arrays, meta = results.cell(a, function, dim)
-        opt = meta.get("optimum") or 0.0
-        err = np.maximum(np.asarray(arrays["curve"], float) - opt, FLOOR)  # (R, T)
-        q25, med, q75 = np.percentile(err, [25, 50, 75], axis=0)
-        if x == "iterations":
-            xs = np.arange(1, err.shape[1] + 1)
-        else:
-            xs = np.median(np.asarray(arrays["evals"], float), axis=0)
+        # The band the report's archive keeps (results or archive alike).
+        it, evals, *band = archive.of(results).band(a, function, dim)
+        q25, med, q75 = (np.maximum(q, FLOOR) for q in band)
+        xs = it if x == "iterations" else evals
         (line,) = ax.plot(xs, med, label=a, lw=1.4)
         ax.fill_between(xs, q25, q75, color=line.get_color(), alpha=0.2, lw=0)
     ax.set_yscale("log")

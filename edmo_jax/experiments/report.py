@@ -1,13 +1,25 @@
-"""Tables (Markdown, CSV, LaTeX) and figures of a results directory.
+"""Tables (Markdown, CSV, LaTeX) and figures of a results directory or its archive.
 
     from edmo_jax.experiments import report
-    report.build("out/")     # out/report.md, out/tables/*, out/plots/*
+    report.build("out/")     # out/archive.npz, out/report.md, out/tables/*, out/plots/*
+    report.build("docs/results/x/archive.npz", out="tmp/")   # the same, without cells
+
+Every table and plot is made from the archive (`edmo_jax.experiments.archive`): from
+a results directory `build` first writes the archive into the output folder, then
+reads it back; from an archive (or a folder holding one and no cells) it reads only
+that. Both paths give the same bytes.
 
 The main table is laid out like the paper's Tables 4-7: rows function x {Ave, Std}
 of the final error f - f*, one column per algorithm, the best of each row in bold,
 and bottom rows with the Friedman mean rank, the overall rank and the Wilcoxon
 +/=/- of the reference algorithm (EDMO) against each other one (signed-rank test on
-the paired runs, alpha = 0.05; "+": the reference is significantly better).
+the paired runs, alpha = 0.05; "+": the reference is significantly better), each
+labelled with its budget: at the sweep's budget (equal iterations, or the
+evaluation budget), and at equal evaluations, where each pair (reference R, other
+A) is compared on one function at the same count g, the last count of the
+archive's evaluation grid <= E = min(median n_evals of R, of A), on every run's
+best-so-far error at g (the same test and tie rule, `stats.compare`). Every
+comparison is on errors f - f*; only the paper's gamma (Eq. 21) is also given on f.
 """
 
 from __future__ import annotations
@@ -16,11 +28,11 @@ import csv
 import io
 import json
 import os
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from edmo_jax.experiments import stats, sweep as experiment
+from edmo_jax.experiments import archive, stats, sweep as experiment
 from edmo_jax.experiments.sweep import Cell
 
 ABLATION_VARIANTS = ("DMO", "LDMO", "DDMO", "BDMO", "LDDMO", "LBDMO", "DBDMO")
@@ -94,14 +106,65 @@ def _best(values: Sequence[float]) -> List[bool]:
 
 
 # ---------------------------------------------------------------------- statistics
+class AtEvaluations(NamedTuple):
+    """One equal-evaluations comparison of the reference with another algorithm."""
+
+    budget: float  # E = min(median n_evals of the reference, of the other)
+    at: Optional[int]  # g: the grid count compared, the last <= E (None: none)
+    reference: np.ndarray  # (runs,) best-so-far errors at g
+    other: np.ndarray
+    test: Optional[stats.Comparison]  # None where a run had not started by g
+
+
+def budget_label(spec: dict) -> str:
+    """The budget at which the final errors compare the algorithms."""
+    b = experiment.Budget(**spec["budget"])
+    if b.evals_per_dim is not None:
+        return f"evaluation budget ({b.evals_per_dim} x D)"
+    if b.max_evals is not None:
+        return f"evaluation budget ({b.max_evals})"
+    return f"equal iterations (T = {b.max_iters})"
+
+
+EQUAL_EVALS = "equal evaluations"
+
+
+def _equal_evaluations(arc, dim: int, ref: str, labels, fns, paired: bool) -> dict:
+    med = {a: {f: float(np.median(arc.n_evals(a, f, dim))) for f in fns} for a in labels}
+    at = {}
+    for a in labels:
+        if a == ref:
+            continue
+        at[a] = {}
+        for f in fns:
+            e = min(med[ref][f], med[a][f])
+            g, er = arc.at_evaluations(ref, f, dim, e)
+            _, ea = arc.at_evaluations(a, f, dim, e)
+            ok = g is not None and not (np.isnan(er).any() or np.isnan(ea).any())
+            at[a][f] = AtEvaluations(e, g, er, ea,
+                                     stats.compare(er, ea, paired=paired) if ok else None)
+    return {"equal_evals": at,
+            "tally_evals": {a: stats.tally([x.test.sign for x in at[a].values() if x.test])
+                            for a in at},
+            "median_evals": {a: float(np.median([arc.n_evals(a, f, dim) for f in fns]))
+                             for a in labels}}
+
+
 def summaries(results, dim: int, paired: bool = True) -> dict:
-    labels, fns = results.complete(dim)
-    errors = {a: {f: results.errors(a, f, dim) for f in fns} for a in labels}
-    ref = results.reference if results.reference in labels else labels[0]
-    return stats.summary_table(errors, ref, paired=paired)
+    """`stats.summary_table` of the final errors, and the equal-evaluations
+    comparisons ("equal_evals", "tally_evals") and median evaluations per run."""
+    arc = archive.of(results)
+    labels, fns = arc.complete(dim)
+    errors = {a: {f: arc.errors(a, f, dim) for f in fns} for a in labels}
+    ref = arc.reference if arc.reference in labels else labels[0]
+    s = stats.summary_table(errors, ref, paired=paired)
+    s.update(_equal_evaluations(arc, dim, ref, labels, fns, paired))
+    s["budget"] = budget_label(arc.spec)
+    return s
 
 
 def main_table(results, dim: int, summary: Optional[dict] = None) -> Table:
+    results = archive.of(results)
     s = summary or summaries(results, dim)
     labels, fns, ref = s["labels"], s["functions"], s["reference"]
     suite = results.suite.upper()
@@ -116,21 +179,24 @@ def main_table(results, dim: int, summary: Optional[dict] = None) -> Table:
         else:  # one run has no spread: no number, nothing in bold
             t.add("", "Std", ["—"] * len(labels))
     fr = s["friedman"]
-    t.add("Friedman mean rank", "", [f"{r:.2f}" for r in fr.mean_ranks],
+    t.add("Friedman mean rank", s["budget"], [f"{r:.2f}" for r in fr.mean_ranks],
           _best(fr.mean_ranks), rule=True)
-    t.add("Overall rank", "", [str(int(r)) for r in fr.overall], _best(fr.overall))
-    t.add("+/=/- (signed-rank)", "", [s["tally"].get(a, "—") if a != ref else "—"
-                                      for a in labels])
+    t.add("Overall rank", s["budget"], [str(int(r)) for r in fr.overall], _best(fr.overall))
+    t.add("+/=/- (signed-rank)", s["budget"], [s["tally"].get(a, "—") if a != ref else "—"
+                                               for a in labels])
     rs = {a: stats.tally([stats.compare(results.errors(ref, f, dim), results.errors(a, f, dim),
                                         paired=False).sign for f in fns])
           for a in labels if a != ref}
-    t.add("+/=/- (rank-sum)", "", [rs.get(a, "—") for a in labels])
+    t.add("+/=/- (rank-sum)", s["budget"], [rs.get(a, "—") for a in labels])
+    t.add("+/=/- (signed-rank)", EQUAL_EVALS, [s["tally_evals"].get(a, "—") for a in labels])
+    t.add("Evaluations per run", "median", [f"{s['median_evals'][a]:.0f}" for a in labels])
     return t
 
 
 def details_csv(results, dim: int, summary: Optional[dict] = None) -> str:
     """Per function and algorithm: best, worst, mean, median, std of the error,
     the tests against the reference, evaluations and times."""
+    results = archive.of(results)
     s = summary or summaries(results, dim)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -157,6 +223,7 @@ def details_csv(results, dim: int, summary: Optional[dict] = None) -> str:
 
 def runs_csv(results, dim: int) -> str:
     """Every run's final error: function, algorithm, run, error."""
+    results = archive.of(results)
     labels, fns = results.complete(dim)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -168,24 +235,82 @@ def runs_csv(results, dim: int) -> str:
     return buf.getvalue()
 
 
+def equal_evals_csv(results, dim: int, summary: Optional[dict] = None) -> str:
+    """Per function and algorithm: the equal-evaluations comparison with the
+    reference (E, the grid count g compared, the median errors at g, the test)."""
+    results = archive.of(results)
+    s = summary or summaries(results, dim)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["function", "reference", "algorithm", "median_evals_reference",
+                "median_evals", "budget_E", "compared_at", "median_error_reference",
+                "median_error", "p_signedrank", "sign_signedrank"])
+    ref = s["reference"]
+    for f in s["functions"]:
+        for a, by_f in s["equal_evals"].items():
+            x = by_f[f]
+            w.writerow([f, ref, a, repr(float(np.median(results.n_evals(ref, f, dim)))),
+                        repr(float(np.median(results.n_evals(a, f, dim)))), repr(x.budget),
+                        "" if x.at is None else x.at,
+                        repr(float(np.median(x.reference))), repr(float(np.median(x.other))),
+                        f"{x.test.p_value:.4g}" if x.test else "",
+                        x.test.sign if x.test else "n/a"])
+    return buf.getvalue()
+
+
+def headline(results, dim: int, summary: Optional[dict] = None) -> str:
+    """The reference against each algorithm under both budgets, with the
+    evaluations each spent (one Markdown paragraph)."""
+    results = archive.of(results)
+    s = summary or summaries(results, dim)
+    ref, others = s["reference"], [a for a in s["labels"] if a != s["reference"]]
+    if not others:
+        return f"D = {dim}: one algorithm, no comparison."
+    ev = s["median_evals"]
+    n = len(s["functions"])
+    final = "; ".join(f"{a} {s['tally'][a]} ({ref} {ev[ref]:.0f}, {a} {ev[a]:.0f} "
+                      "evaluations per run)" for a in others)
+    at = []
+    for a in others:
+        gs = [x.at for x in s["equal_evals"][a].values() if x.test]
+        skipped = n - len(gs)
+        at.append(f"{a} {s['tally_evals'][a]} (both at a median of "
+                  f"{np.median(gs) if gs else float('nan'):.0f} evaluations per run" +
+                  (f"; {skipped} functions not comparable" if skipped else "") + ")")
+    return (f"**D = {dim}, {ref} against each algorithm** (Wilcoxon signed-rank on the "
+            f"errors f - f*, +/=/- over {n} functions, '+': {ref} significantly better). "
+            f"At {s['budget']}: {final}. At {EQUAL_EVALS} (per function, both at the "
+            f"last grid count <= the smaller median n_evals): {'; '.join(at)}.")
+
+
 def gamma_table(results, dim: int, reference: str = "EDMO") -> Optional[Table]:
-    """Eq. 21, gamma = mean f(EDMO) / mean f(variant), for the variants present."""
+    """Eq. 21, gamma = mean f(EDMO) / mean f(variant), for the variants present
+    (the paper's, on biased f: to set beside its Table 4 only), and the same
+    ratio of the mean errors f - f* (the comparison)."""
+    results = archive.of(results)
     labels, fns = results.complete(dim)
     variants = [a for a in labels if a != reference and a in ABLATION_VARIANTS]
     if reference not in labels or not variants:
         return None
     t = Table(["Function", ""] + variants,
               caption=f"Ablation factor gamma = f_{reference} / f_variant (Eq. 21, mean best "
-                      f"fitness f), {results.suite.upper()} D = {dim}")
+                      f"fitness f) and the same ratio of the mean errors f - f*, "
+                      f"{results.suite.upper()} D = {dim}")
     suite = results.suite.upper()
-    gammas = []
+    gammas, ratios = [], []
     for f in fns:
         g = [stats.ablation_gamma(results.fitness(reference, f, dim), results.fitness(a, f, dim))
              for a in variants]
+        r = [stats.ablation_gamma(results.errors(reference, f, dim), results.errors(a, f, dim))
+             for a in variants]
         gammas.append(g)
-        t.add(f"{suite}-F{f}", "gamma", [f"{x:.2f}" for x in g],
+        ratios.append(r)
+        t.add(f"{suite}-F{f}", "gamma (f)", [f"{x:.2f}" for x in g],
               [x == min(g) and len(g) > 1 for x in g])
-    t.add("mean", "", [f"{x:.3f}" for x in np.mean(gammas, axis=0)], rule=True)
+        t.add("", "gamma (f - f*)", [f"{x:.2f}" for x in r],
+              [x == min(r) and len(r) > 1 for x in r])
+    t.add("mean", "gamma (f)", [f"{x:.3f}" for x in np.mean(gammas, axis=0)], rule=True)
+    t.add("mean", "gamma (f - f*)", [f"{x:.3f}" for x in np.mean(ratios, axis=0)])
     return t
 
 
@@ -315,25 +440,46 @@ def _timing(results) -> dict:
     return {"compile_s": comp, "run_s": run, "by_label": by, "n_cells": len(cells)}
 
 
+def source(root: str, reference: Optional[str] = None):
+    """What a report reads from `root`: (the archive `root` names, None), or
+    (None, the results directory's `sweep.Results`)."""
+    path = archive.locate(root)
+    if path is not None:
+        return archive.load(path, reference), None
+    return None, experiment.load(root, reference)
+
+
 def build(root: str, out: Optional[str] = None, plots: bool = True,
           formats: Sequence[str] = ("png", "pdf"), convergence_x: Sequence[str] =
           ("iterations", "evaluations"), per_function_plots: bool = False,
           extra_text: str = "", dpi: int = 110, partial: bool = False,
           reference: Optional[str] = None) -> Dict[str, List[str]]:
-    """Write report.md, tables/ and plots/ for the results in `root` (into `out`,
-    default `root`). Returns {"tables": [...], "plots": [...], "report": [...]}.
+    """Write archive.npz, report.md, tables/ and plots/ for the results in `root`
+    (into `out`, default `root`, or the archive's folder). Returns {"archive": [...],
+    "tables": [...], "plots": [...], "report": [...]}.
 
+    `root`: a results directory (its archive is written into `out` first, and
+    everything is made from that file), or an archive, or a folder holding one
+    and no cells (then nothing but the archive is read; it is copied into `out`).
     An incomplete sweep (a cell missing or damaged) is refused unless `partial`;
     then the report lists what is missing and ranks only the complete functions.
     `reference`: the algorithm the tests compare against (default: the manifest's).
     """
-    results = experiment.load(root, reference)
-    out = out or root
+    arc, cells = source(root, reference)
+    out = out or (root if arc is None else os.path.dirname(arc.root) or ".")
     _check_out(out)
-    incomplete = incomplete_message(root, results)
+    incomplete = incomplete_message(root, arc or cells)
     if incomplete and not partial:
         raise ValueError(incomplete)
-    written = {"tables": [], "plots": [], "report": []}
+    path = os.path.join(out, archive.FILE)
+    if arc is None:
+        archive.save(archive.pack(cells), path)
+    elif not (os.path.exists(path) and os.path.samefile(path, arc.root)):
+        data = open(arc.root, "rb").read()
+        os.makedirs(out, exist_ok=True)
+        experiment._atomic_write(path, lambda fh: fh.write(data))
+    results = archive.load(path, reference)
+    written = {"archive": [path], "tables": [], "plots": [], "report": []}
     spec = results.spec
     b = spec["budget"]
     budget = experiment.Budget(**b).describe()
@@ -356,12 +502,19 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
         md += [extra_text.rstrip(), ""]
     if incomplete:
         md += _partial_section(results)
+    heads = {}
+    for dim in results.dims:
+        labels, fns = results.complete(dim)
+        if labels and fns:
+            heads[dim] = summaries(results, dim)
+    if heads:
+        md += ["## Headline", ""] + [headline(results, d, s) + "\n" for d, s in heads.items()]
     for dim in results.dims:
         labels, fns = results.complete(dim)
         if not labels or not fns:
             md += [f"No complete cells at D = {dim} yet.", ""]
             continue
-        s = summaries(results, dim)
+        s = heads[dim]
         t = main_table(results, dim, s)
         stem = os.path.join(out, "tables", f"summary_D{dim}")
         written["tables"] += [_write(stem + ".md", t.markdown()), _write(stem + ".csv", t.csv()),
@@ -370,6 +523,8 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
                                         details_csv(results, dim, s)))
         written["tables"].append(_write(os.path.join(out, "tables", f"runs_D{dim}.csv"),
                                         runs_csv(results, dim)))
+        written["tables"].append(_write(os.path.join(out, "tables", f"equal_evals_D{dim}.csv"),
+                                        equal_evals_csv(results, dim, s)))
         md += [f"## D = {dim}: final error, mean (Ave) and std over runs", "", t.markdown()]
         fr = s["friedman"]
         if fr.p_value is not None:
@@ -388,10 +543,12 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
             written["tables"] += [_write(gs + ".md", g.markdown()), _write(gs + ".csv", g.csv()),
                                   _write(gs + ".tex", g.latex())]
             md += [f"### Ablation factor gamma (Eq. 21), D = {dim}", "",
-                   "gamma = mean f(EDMO) / mean f(variant) with f the best fitness (as the "
-                   "paper; f > 0 on CEC suites). gamma < 1: the variant is worse than EDMO. "
-                   "With the CEC biases (100 F) gamma is close to 1 wherever the errors are "
-                   "small next to the bias.", "", g.markdown()]
+                   "gamma (f) = mean f(EDMO) / mean f(variant) with f the best fitness, as "
+                   "the paper (f > 0 on CEC suites), to set beside the paper's Table 4 only: "
+                   "with the CEC biases (100 F) it is close to 1 wherever the errors are "
+                   "small next to the bias. gamma (f - f*) is the same ratio of the mean "
+                   "errors, the comparison. gamma < 1: the variant is worse than EDMO (at "
+                   f"{s['budget']}).", "", g.markdown()]
         pc = paper_comparison(results, dim, s)
         if pc:
             md += [f"### Against the paper, D = {dim}", "", pc]
@@ -429,7 +586,8 @@ def _devices(results) -> str:
 
 def summary_json(root: str) -> str:
     """A compact JSON of the main statistics (for scripts), complete functions only."""
-    results = experiment.load(root)
+    arc, cells = source(root)
+    results = arc or archive.of(cells)
     out = {}
     for dim in results.dims:
         s = summaries(results, dim)
@@ -437,5 +595,6 @@ def summary_json(root: str) -> str:
             "labels": s["labels"], "functions": s["functions"],
             "mean": {a: [s["describe"][a][f].mean for f in s["functions"]] for a in s["labels"]},
             "friedman_mean_ranks": s["friedman"].mean_ranks.tolist(),
-            "tally": s["tally"]}
+            "tally": s["tally"], "tally_equal_evals": s["tally_evals"],
+            "median_evals": s["median_evals"]}
     return json.dumps(out, indent=1)

@@ -26,8 +26,9 @@ cell); a report needs much less. The archive keeps, for the cells that verify:
               dimension, and the sweep's evaluation budget at that dimension when it
               has one (so an evaluation-budget sweep is compared at its budget).
     the sweep the manifest (spec, versions, reference), with as cell entries the
-              archived cells' own metadata; the state of every cell that is not in
-              the archive ("missing" / "damaged" and why), for --partial.
+              archived cells' own metadata; the reference of the report that packed
+              it; the state of every cell that is not in the archive ("missing" /
+              "damaged" and why), for --partial.
 
 Format: a zip of .npy members (so `np.load` reads it as an .npz), written with
 fixed timestamps (the same results give the same bytes), with a member `meta`
@@ -84,7 +85,8 @@ class Archive:
         if reference is not None and reference not in self.labels:
             raise ValueError(f"reference {reference!r} is not among the algorithms of "
                              f"{path or 'the archive'}: {list(self.labels)}")
-        self.reference = reference or self.manifest.get("reference") or self.labels[0]
+        self.reference = (reference or meta.get("reference") or self.manifest.get("reference")
+                          or self.labels[0])
         self.name = self.manifest.get("name", "")
         self._row = {cid: i for i, cid in enumerate(meta["cells"])}
         self._grids = {int(d): np.asarray(g, dtype=np.int64) for d, g in meta["grids"].items()}
@@ -269,6 +271,7 @@ def pack(results, band_points: int = BAND_POINTS) -> Archive:
     meta = {"format": FORMAT, "manifest": manifest,
             "cells": [Cell(a, results.suite, f, d).id for a, f, d in done],
             "status": status, "grids": {str(d): g.tolist() for d, g in grids.items()},
+            "reference": results.reference,
             "band_points": band_points, "grid_per_decade": GRID_PER_DECADE}
     # Through JSON once, so an archive in memory equals the same archive loaded.
     meta = json.loads(json.dumps(meta, default=experiment._json_default))

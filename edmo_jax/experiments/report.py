@@ -468,7 +468,7 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
     arc, cells = source(root, reference)
     out = out or (root if arc is None else os.path.dirname(arc.root) or ".")
     _check_out(out)
-    incomplete = incomplete_message(root, arc or cells)
+    incomplete = incomplete_message(root if arc is None else arc.root, arc or cells)
     if incomplete and not partial:
         raise ValueError(incomplete)
     path = os.path.join(out, archive.FILE)

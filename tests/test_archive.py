@@ -1,0 +1,222 @@
+"""The results archive: a report rebuilt from it alone is the report made from the
+cells, byte for byte; every committed report rebuilds from its archive; a damaged
+archive is named; the equal-evaluations verdict compares at one evaluation count."""
+
+import glob
+import os
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+
+from edmo_jax import cli
+from edmo_jax.experiments import archive, report, sweep as ex
+from test_experiment_helpers import fake_results, tiny_sweep
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+COMMITTED = sorted(os.path.dirname(p) for p in
+                   glob.glob(os.path.join(REPO, "docs", "results", "**", archive.FILE),
+                             recursive=True))
+
+
+def _files(folder, sub="tables"):
+    root = os.path.join(folder, sub)
+    return {os.path.relpath(p, root): open(p, "rb").read()
+            for p in glob.glob(os.path.join(root, "**", "*"), recursive=True)
+            if os.path.isfile(p)}
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A tiny real sweep (two algorithms, six paired runs) and its report."""
+    root = str(tmp_path_factory.mktemp("tiny") / "sweep")
+    ex.run(tiny_sweep(algorithms=("PSO", "DE"), runs=6), root, progress=False)
+    report.build(root, formats=("png",))
+    return root
+
+
+def test_report_from_the_archive_alone_is_identical(tiny, tmp_path, capsys):
+    root = str(tmp_path / "sweep")
+    shutil.copytree(tiny, root)
+    tables, md = _files(root), open(os.path.join(root, "report.md")).read()
+    assert {"summary_D3.md", "summary_D3.csv", "summary_D3.tex", "details_D3.csv",
+            "runs_D3.csv", "equal_evals_D3.csv"} <= set(tables)
+    shutil.rmtree(os.path.join(root, "cells"))
+    shutil.rmtree(os.path.join(root, "tables"))
+    os.remove(os.path.join(root, "report.md"))
+    written = report.build(root, formats=("png",))  # the folder holds only the archive
+    assert written["archive"] == [os.path.join(root, archive.FILE)]
+    assert _files(root) == tables
+    assert open(os.path.join(root, "report.md")).read() == md
+    assert {os.path.basename(p) for p in written["plots"]} >= {
+        "convergence_iterations_D3.png", "convergence_evaluations_D3.png", "box_D3.png"}
+    # the command line, from the archive file into another folder
+    out = str(tmp_path / "elsewhere")
+    assert cli.main(["report", os.path.join(root, archive.FILE), "--out", out,
+                     "--no-plots"]) == 0, capsys.readouterr().err
+    assert _files(out) == tables
+    assert open(os.path.join(out, archive.FILE), "rb").read() == \
+        open(os.path.join(tiny, archive.FILE), "rb").read()
+
+
+@pytest.mark.parametrize("folder", ["tiny sweep"] + COMMITTED)
+def test_committed_report_rebuilds_identically(folder, tiny, tmp_path):
+    """Every report in docs/results with an archive (and the tiny sweep's, so that
+    the test always runs): its tables rebuilt from the archive, byte for byte."""
+    folder = tiny if folder == "tiny sweep" else folder
+    out = str(tmp_path / "rebuilt")
+    report.build(os.path.join(folder, archive.FILE), out=out, plots=False)
+    committed, rebuilt = _files(folder), _files(out)
+    assert committed, f"{folder} has an archive but no tables"
+    assert sorted(rebuilt) == sorted(committed)
+    for name in committed:
+        assert rebuilt[name] == committed[name], f"{folder}/tables/{name} differs"
+
+
+def test_archive_holds_what_the_cells_hold(tiny):
+    res, arc = ex.load(tiny), archive.load(os.path.join(tiny, archive.FILE))
+    for a in res.labels:
+        for f in res.functions:
+            arrays, meta = res.cell(a, f, 3)
+            np.testing.assert_array_equal(arc.errors(a, f, 3), res.errors(a, f, 3))
+            np.testing.assert_array_equal(arc.fitness(a, f, 3), arrays["best_fitness"])
+            kept = arc.cell(a, f, 3)[0]
+            for name in ("n_evals", "evals_by_phase", "n_nonfinite", "initial_best"):
+                np.testing.assert_array_equal(kept[name], arrays[name])
+            it, evals, q25, q50, q75 = arc.band(a, f, 3)
+            np.testing.assert_array_equal(it, np.arange(1, 5))  # T = 4 < BAND_POINTS
+            err = arrays["curve"] - res.optimum(a, f, 3)
+            np.testing.assert_allclose(q50, np.median(err, axis=0), rtol=1e-6)
+            np.testing.assert_allclose(q25, np.percentile(err, 25, axis=0), rtol=1e-6)
+            np.testing.assert_array_equal(evals, np.median(arrays["evals"], axis=0))
+            # best so far at each grid count: after the last step that spent <= g
+            init = arrays["evals_by_phase"][:, meta["phases"].index("init")]
+            counts = np.column_stack([init, arrays["evals"]])
+            errs = np.column_stack([arrays["initial_best"], arrays["curve"]]) - \
+                res.optimum(a, f, 3)
+            for k, g in enumerate(arc.grid(3)):
+                for r in range(res.runs):
+                    done = np.flatnonzero(counts[r] <= g)
+                    want = errs[r, done[-1]] if done.size else np.nan
+                    got = arc.arrays["grid_error"][arc._row[ex.Cell(a, "tiny", f, 3).id], r, k]
+                    np.testing.assert_allclose(got, np.float32(want), equal_nan=True)
+    # the grid: 10 ** (k / 4) between the first count and the most evaluations
+    grid = arc.grid(3)
+    assert set(grid) <= {round(10 ** (k / 4)) for k in range(40)}
+    first = min(int(res.cell(a, f, 3)[0]["evals_by_phase"][:, 0].min())
+                for a in res.labels for f in res.functions)
+    last = max(int(res.cell(a, f, 3)[0]["n_evals"].max())
+               for a in res.labels for f in res.functions)
+    assert grid[0] >= first and grid[-1] <= last and len(grid) >= 2
+    # the same results, the same bytes; np.load reads it as an npz
+    again = archive.save(archive.pack(res), os.path.join(os.path.dirname(tiny), "again.npz"))
+    assert open(again, "rb").read() == open(os.path.join(tiny, archive.FILE), "rb").read()
+    with np.load(again) as z:
+        assert {"best_fitness", "grid_error", "band", "meta", "sha256"} <= set(z.files)
+
+
+def test_evaluation_budget_is_on_the_grid():
+    assert 300000 in archive.evaluation_grid(47, 300000, 300000)
+    assert list(archive.evaluation_grid(10, 100)) == [10, 18, 32, 56, 100]
+
+
+def _write(root, evals_per_iter, finals, iters=8, runs=8, seed=0):
+    """Cells of a two-algorithm sweep: label -> evaluations per iteration, and
+    final errors; each curve falls geometrically from 1e3 to its final error."""
+    labels = tuple(finals)
+    sweep = ex.Sweep(suite="tiny", algorithms=labels, dims=(3,), functions=(1, 2), runs=runs,
+                     budget=ex.Budget(pop_size=10, max_iters=iters), seed=seed)
+    store = ex.Store.open(str(root), sweep)
+    rng = np.random.default_rng(seed)
+    for cell in sweep.cells():
+        opt, k = 100.0 * cell.function, evals_per_iter[cell.label]
+        final = finals[cell.label] * (1 + 0.1 * rng.random(runs))
+        curve = opt + np.geomspace(1e3, 1.0, iters)[None, :] * final[:, None]
+        evals = np.tile(10 + k * np.arange(1, iters + 1), (runs, 1))
+        store.write_cell(cell, {
+            "best_fitness": curve[:, -1], "best_position": rng.random((runs, 3)),
+            "curve": curve, "evals": evals, "n_evals": evals[:, -1],
+            "evals_by_phase": np.column_stack([np.full(runs, 10), evals[:, -1] - 10]),
+            "initial_best": opt + 2e3 * final, "n_nonfinite": np.zeros(runs, int),
+            "key_data": ex.run_keys(seed, "tiny", cell.function, 3, runs)},
+            {"cell": cell.id, "label": cell.label, "suite": "tiny", "function": cell.function,
+             "dim": 3, "optimum": opt, "runs": runs, "phases": ["init", "move"],
+             "n_evals": {"mean": float(evals[0, -1])}, "compile_s": 1.0, "run_s": 0.5})
+    return str(root)
+
+
+def test_equal_evaluations_can_reverse_the_equal_iterations_verdict(tmp_path):
+    # B ends 10x lower than A, but spends 100x the evaluations per iteration: at
+    # equal iterations A loses, at A's evaluations (where B is still early) A wins.
+    root = _write(tmp_path / "r", {"A": 10, "B": 1000}, {"A": 1.0, "B": 0.1})
+    report.build(root, plots=False)
+    arc = archive.load(os.path.join(root, archive.FILE))
+    s = report.summaries(arc, 3)
+    assert s["reference"] == "A" and s["tally"]["B"] == "0/0/2"
+    assert s["tally_evals"]["B"] == "2/0/0"
+    x = s["equal_evals"]["B"][1]
+    assert x.budget == 90  # A's median n_evals, the smaller
+    assert x.at == 56  # the last grid count <= 90
+    # at 56 evaluations A has done 4 iterations (50 evals), B only its initial population
+    np.testing.assert_allclose(x.other, arc.cell("B", 1, 3)[0]["initial_best"] - 100.0,
+                               rtol=1e-6)
+    t = report.main_table(arc, 3, s)
+    rows = {(r[0], r[1]): r[2] for r in t.rows}
+    assert rows[("+/=/- (signed-rank)", "equal iterations (T = 8)")] == ["—", "0/0/2"]
+    assert rows[("+/=/- (signed-rank)", "equal evaluations")] == ["—", "2/0/0"]
+    assert rows[("Evaluations per run", "median")] == ["90", "8010"]
+    md = open(os.path.join(root, "report.md")).read()
+    assert "At equal iterations (T = 8): B 0/0/2 (A 90, B 8010 evaluations per run)" in md
+    assert "At equal evaluations" in md and "B 2/0/0 (both at a median of 56" in md
+
+
+def test_partial_report_rebuilds_from_the_archive(tmp_path):
+    root = fake_results(tmp_path / "p", functions=(1, 2, 3))
+    gone = ex.Cell("DMO", "tiny", 2, 3)
+    os.remove(os.path.join(root, "cells", gone.id + ".json"))
+    report.build(root, plots=False, partial=True)
+    tables, md = _files(root), open(os.path.join(root, "report.md")).read()
+    assert f"missing: `{gone.id}`" in md
+    shutil.rmtree(os.path.join(root, "cells"))
+    path = os.path.join(root, archive.FILE)
+    with pytest.raises(ValueError, match=f"{path}: the sweep is incomplete.*{gone.id}"):
+        report.build(root, plots=False)
+    report.build(root, out=str(tmp_path / "again"), plots=False, partial=True)
+    assert _files(str(tmp_path / "again")) == tables
+    assert open(str(tmp_path / "again" / "report.md")).read() == md
+
+
+def _members(path):
+    with zipfile.ZipFile(path) as z:
+        return {i.filename: z.read(i.filename) for i in z.infolist()}
+
+
+def test_damaged_archive_is_named(tiny, tmp_path, capsys):
+    good = os.path.join(tiny, archive.FILE)
+    data = open(good, "rb").read()
+    cut = str(tmp_path / "cut.npz")
+    open(cut, "wb").write(data[: len(data) // 2])
+    with pytest.raises(ValueError, match=f"^{cut}: not a readable archive") as e:
+        archive.load(cut)
+    assert "\n" not in str(e.value)
+    # one array edited, the recorded checksum kept
+    members = _members(good)
+    fitness = np.lib.format.read_array(__import__("io").BytesIO(members["best_fitness.npy"]))
+    fitness[0, 0] -= 1.0
+    buf = __import__("io").BytesIO()
+    np.lib.format.write_array(buf, fitness)
+    members["best_fitness.npy"] = buf.getvalue()
+    edited = str(tmp_path / "edited.npz")
+    with zipfile.ZipFile(edited, "w") as z:
+        for name, blob in members.items():
+            z.writestr(name, blob)
+    with pytest.raises(ValueError, match=f"^{edited}: its contents do not match the checksum"):
+        archive.load(edited)
+    assert cli.main(["report", edited, "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and edited in err[0] and "checksum" in err[0]
+    assert not (tmp_path / "o").exists()
+    open(str(tmp_path / "text.npz"), "w").write("not a zip")
+    with pytest.raises(ValueError, match="text.npz: not a readable archive"):
+        archive.load(str(tmp_path / "text.npz"))

@@ -158,6 +158,7 @@ def test_equal_evaluations_can_reverse_the_equal_iterations_verdict(tmp_path):
     x = s["equal_evals"]["B"][1]
     assert x.budget == 90  # A's median n_evals, the smaller
     assert x.at == 56  # the last grid count <= 90
+    assert arc.at_evaluations("A", 1, 3, 100)[0] == 100  # a count on the grid is its own
     # at 56 evaluations A has done 4 iterations (50 evals), B only its initial population
     np.testing.assert_allclose(x.other, arc.cell("B", 1, 3)[0]["initial_best"] - 100.0,
                                rtol=1e-6)
@@ -166,6 +167,7 @@ def test_equal_evaluations_can_reverse_the_equal_iterations_verdict(tmp_path):
     assert rows[("+/=/- (signed-rank)", "equal iterations (T = 8)")] == ["—", "0/0/2"]
     assert rows[("+/=/- (signed-rank)", "equal evaluations")] == ["—", "2/0/0"]
     assert rows[("Evaluations per run", "median")] == ["90", "8010"]
+    assert rows[("Evaluations compared", "equal evaluations, median")] == ["—", "56"]
     md = open(os.path.join(root, "report.md")).read()
     assert "At equal iterations (T = 8): B 0/0/2 (A 90, B 8010 evaluations per run)" in md
     assert "At equal evaluations" in md and "B 2/0/0 (both at a median of 56" in md

@@ -23,12 +23,13 @@ def test_main_table_layout(root):
     firsts = [r[0] for r in t.rows]
     assert firsts == ["TINY-F1", "", "TINY-F2", "", "Friedman mean rank", "Overall rank",
                       "+/=/- (signed-rank)", "+/=/- (rank-sum)", "+/=/- (signed-rank)",
-                      "Evaluations per run"]
+                      "Evaluations per run", "Evaluations compared"]
     assert [r[1] for r in t.rows[:4]] == ["Ave", "Std", "Ave", "Std"]
     # every verdict names its budget; the evaluations each spent are beside them
     assert [r[1] for r in t.rows[4:]] == ["equal iterations (T = 6)"] * 4 + [
-        "equal evaluations", "median"]
+        "equal evaluations", "median", "equal evaluations, median"]
     assert t.rows[8][2] == ["—", "2/0/0", "2/0/0"] and t.rows[9][2] == ["60"] * 3
+    assert t.rows[10][2] == ["—", "56", "56"]  # the last grid count <= 60: 10 ** (7 / 4)
     ave = t.rows[0]
     assert ave[3] == [True, False, False]  # EDMO has the lowest mean: bold
     assert ave[2][0] == report.fmt(res.errors("EDMO", 1, 3).mean())

@@ -190,6 +190,8 @@ def main_table(results, dim: int, summary: Optional[dict] = None) -> Table:
     t.add("+/=/- (rank-sum)", s["budget"], [rs.get(a, "—") for a in labels])
     t.add("+/=/- (signed-rank)", EQUAL_EVALS, [s["tally_evals"].get(a, "—") for a in labels])
     t.add("Evaluations per run", "median", [f"{s['median_evals'][a]:.0f}" for a in labels])
+    t.add("Evaluations compared", EQUAL_EVALS + ", median", [
+        _median_compared(s["equal_evals"][a]) if a != ref else "—" for a in labels])
     return t
 
 
@@ -258,6 +260,12 @@ def equal_evals_csv(results, dim: int, summary: Optional[dict] = None) -> str:
     return buf.getvalue()
 
 
+def _median_compared(by_function: dict) -> str:
+    """The median over functions of the count g both were compared at."""
+    gs = [x.at for x in by_function.values() if x.test]
+    return f"{np.median(gs):.0f}" if gs else "—"
+
+
 def headline(results, dim: int, summary: Optional[dict] = None) -> str:
     """The reference against each algorithm under both budgets, with the
     evaluations each spent (one Markdown paragraph)."""
@@ -272,10 +280,9 @@ def headline(results, dim: int, summary: Optional[dict] = None) -> str:
                       "evaluations per run)" for a in others)
     at = []
     for a in others:
-        gs = [x.at for x in s["equal_evals"][a].values() if x.test]
-        skipped = n - len(gs)
+        skipped = sum(x.test is None for x in s["equal_evals"][a].values())
         at.append(f"{a} {s['tally_evals'][a]} (both at a median of "
-                  f"{np.median(gs) if gs else float('nan'):.0f} evaluations per run" +
+                  f"{_median_compared(s['equal_evals'][a])} evaluations per run" +
                   (f"; {skipped} functions not comparable" if skipped else "") + ")")
     return (f"**D = {dim}, {ref} against each algorithm** (Wilcoxon signed-rank on the "
             f"errors f - f*, +/=/- over {n} functions, '+': {ref} significantly better). "
@@ -494,7 +501,12 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
            "suite's optimum); +/=/-: Wilcoxon test of the reference against each column at "
            "alpha = 0.05, '+' the reference is significantly better. Runs are paired "
            "(same seeds for every algorithm), so the signed-rank row is the main one; "
-           "the rank-sum row treats the runs as independent.", "",
+           "the rank-sum row treats the runs as independent. Each verdict names its "
+           f"budget: {budget_label(spec)} (the final errors), or equal evaluations: per "
+           "function, both algorithms at one count g, the last of the archive's grid "
+           f"(10^(k/{archive.GRID_PER_DECADE}) evaluations, and the sweep's evaluation "
+           "budget) <= the smaller of their two median n_evals, on every run's "
+           "best-so-far error at g (tables/equal_evals_D*.csv).", "",
            f"Cells: {tm['n_cells']}; compile time {tm['compile_s']:.1f} s, run time "
            f"{tm['run_s']:.1f} s (sum over cells; jax {results.manifest['versions'].get('jax')}, "
            f"{_devices(results)}).", ""]

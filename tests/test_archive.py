@@ -3,6 +3,7 @@ cells, byte for byte; every committed report rebuilds from its archive; a damage
 archive is named; the equal-evaluations verdict compares at one evaluation count."""
 
 import glob
+import io
 import os
 import shutil
 import zipfile
@@ -204,9 +205,9 @@ def test_damaged_archive_is_named(tiny, tmp_path, capsys):
     assert "\n" not in str(e.value)
     # one array edited, the recorded checksum kept
     members = _members(good)
-    fitness = np.lib.format.read_array(__import__("io").BytesIO(members["best_fitness.npy"]))
+    fitness = np.lib.format.read_array(io.BytesIO(members["best_fitness.npy"]))
     fitness[0, 0] -= 1.0
-    buf = __import__("io").BytesIO()
+    buf = io.BytesIO()
     np.lib.format.write_array(buf, fitness)
     members["best_fitness.npy"] = buf.getvalue()
     edited = str(tmp_path / "edited.npz")

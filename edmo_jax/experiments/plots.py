@@ -8,8 +8,9 @@ Convergence curves show the median over runs of the best-so-far error `f - f*`
 after each iteration and its interquartile band, on a log scale, against
 iterations or against evaluations (the median over runs of the cumulative count
 at each iteration), at the iterations the archive keeps (`archive.BAND_POINTS`,
-every iteration of a shorter run); a `sweep.Results` is drawn through its archive. Errors below 1e-8 are drawn at 1e-8 (the CEC convention
-counts them as zero).
+every iteration of a shorter run); a `sweep.Results` is drawn through its
+archive. Errors below 1e-8 are drawn at 1e-8 (the CEC convention counts them as
+zero).
 """
 
 from __future__ import annotations

@@ -30,6 +30,13 @@ cell); a report needs much less. The archive keeps, for the cells that verify:
               it; the state of every cell that is not in the archive ("missing" /
               "damaged" and why), for --partial.
 
+A study's archive (`pack(results, positions=True)`, what `studies/` re-evaluate on
+the host) also keeps, per run, the final `best_position` (float64, D per run) and
+`key_data`, and per cell the mean over runs of the best-so-far curve
+(`curve_mean`, float64); `extra` is a JSON dict the writer records with it (its
+`kind`, the command line...), so that a report rebuilt from the archive alone is
+the one written from the cells (`Archive.extra`, `kind`).
+
 Format: a zip of .npy members (so `np.load` reads it as an .npz), written with
 fixed timestamps (the same results give the same bytes), with a member `meta`
 (UTF-8 JSON) and a member `sha256`, the checksum of every other member's bytes;
@@ -59,13 +66,15 @@ GRID_PER_DECADE = 4
 INIT_PHASE = "init"  # the phase whose evaluations are the initial population's
 _FIXED_TIME = (1980, 1, 1, 0, 0, 0)  # zip timestamps: the same archive, the same bytes
 PER_RUN = ("best_fitness", "initial_best", "n_evals", "n_nonfinite")
+STUDY = ("best_position", "key_data", "curve_mean")  # kept by pack(positions=True)
 
 
 # ---------------------------------------------------------------------- the archive
 class Archive:
     """The archived results, read as `sweep.Results` reads a directory (the same
     attributes and accessors: `errors`, `fitness`, `optimum`, `cell`, `has`,
-    `complete`, `missing`...), plus the convergence band and the evaluation grid."""
+    `complete`, `missing`, `problem`...), plus the convergence band and the
+    evaluation grid."""
 
     def __init__(self, arrays: Dict[str, np.ndarray], meta: dict, path: str = "",
                  reference: Optional[str] = None):
@@ -80,6 +89,7 @@ class Archive:
         else:
             self.dims = tuple(spec["dims"])
             self.problems = tuple((f, d) for d in self.dims for f in self.functions)
+        self.problem_options = experiment._frozen_options(spec.get("problem_options", {}))
         self.labels = tuple(a["label"] for a in spec["algorithms"])
         self.runs = spec["runs"]
         if reference is not None and reference not in self.labels:
@@ -88,6 +98,9 @@ class Archive:
         self.reference = (reference or meta.get("reference") or self.manifest.get("reference")
                           or self.labels[0])
         self.name = self.manifest.get("name", "")
+        self.extra = meta.get("extra", {})
+        self.kind = self.extra.get("kind", "sweep")
+        self.positions = "best_position" in arrays
         self._row = {cid: i for i, cid in enumerate(meta["cells"])}
         self._grids = {int(d): np.asarray(g, dtype=np.int64) for d, g in meta["grids"].items()}
 
@@ -101,6 +114,8 @@ class Archive:
         return self._row[cid]
 
     # Results' interface
+    problem = experiment.Results.problem  # rebuilt from the spec, as for the cells
+
     def dim_of(self, function: int) -> int:
         dims = [d for f, d in self.problems if f == function]
         if len(dims) != 1:
@@ -133,12 +148,18 @@ class Archive:
         return self.labels, fns
 
     def cell(self, label: str, function: int, dim: int) -> Tuple[dict, dict]:
-        """The per-run arrays of a cell and its metadata (no curves, no positions)."""
+        """The per-run arrays of a cell and its metadata (no curves; a study's
+        archive adds best_position (R, D), key_data and curve_mean (T,))."""
         i = self._index(label, function, dim)
         meta = self.manifest["cells"][Cell(label, self.suite, function, dim).id]
         n_phases = len(meta.get("phases", ())) or self.arrays["evals_by_phase"].shape[2]
         arrays = {k: self.arrays[k][i] for k in PER_RUN}
         arrays["evals_by_phase"] = self.arrays["evals_by_phase"][i, :, :n_phases]
+        if self.positions:
+            arrays["best_position"] = self.arrays["best_position"][i, :, :dim]
+            arrays["key_data"] = self.arrays["key_data"][i]
+            # the band's last iteration is the curve's length (`_band`)
+            arrays["curve_mean"] = self.arrays["curve_mean"][i, :self.arrays["band_iteration"][i].max()]
         return arrays, meta
 
     def optimum(self, label: str, function: int, dim: int) -> float:
@@ -222,8 +243,11 @@ def _at_grid(counts: np.ndarray, errors: np.ndarray, grid: np.ndarray) -> np.nda
     return np.where(k >= 0, vals, np.nan)
 
 
-def pack(results, band_points: int = BAND_POINTS) -> Archive:
-    """The archive of a `sweep.Results` (the cells that verify), in memory."""
+def pack(results, band_points: int = BAND_POINTS, positions: bool = False,
+         extra: Optional[dict] = None) -> Archive:
+    """The archive of a `sweep.Results` (the cells that verify), in memory;
+    `positions`: also what the studies re-evaluate (`STUDY`); `extra`: a JSON
+    dict recorded with it (`Archive.extra`)."""
     done = [(a, f, d) for f, d in results.problems for a in results.labels
             if results.has(a, f, d)]
     status = {c.id: [state, why] for c, state, why in results.missing()}
@@ -265,6 +289,8 @@ def pack(results, band_points: int = BAND_POINTS) -> Archive:
         arrays["band"][i, :, :len(it)] = band
         g = grids[k[2]]
         arrays["grid_error"][i, :, :len(g)] = _at_grid(*steps[k], g)
+    if positions:
+        arrays.update(_study_arrays([cells[k][0] for k in done], R))
     manifest = dict(results.manifest)
     manifest["cells"] = {Cell(a, results.suite, f, d).id: cells[(a, f, d)][1]
                          for a, f, d in done}
@@ -273,21 +299,49 @@ def pack(results, band_points: int = BAND_POINTS) -> Archive:
             "status": status, "grids": {str(d): g.tolist() for d, g in grids.items()},
             "reference": results.reference,
             "band_points": band_points, "grid_per_decade": GRID_PER_DECADE}
+    if extra is not None:
+        meta["extra"] = extra
     # Through JSON once, so an archive in memory equals the same archive loaded.
     meta = json.loads(json.dumps(meta, default=experiment._json_default))
     return Archive(arrays, meta, getattr(results, "root", ""), results.reference)
 
 
+def _study_arrays(cells: List[dict], runs: int) -> Dict[str, np.ndarray]:
+    """best_position (C, R, max D; NaN past a cell's D), key_data (C, R, K) and
+    curve_mean (C, max T; NaN past a cell's T) of the cells' arrays."""
+    C = len(cells)
+    D = max([np.shape(a["best_position"])[1] for a in cells] + [1])
+    T = max([np.shape(a["curve"])[1] for a in cells] + [1])
+    K = max([np.shape(a["key_data"])[1] for a in cells] + [1])
+    out = {"best_position": np.full((C, runs, D), np.nan),
+           "key_data": np.zeros((C, runs, K), np.uint32),
+           "curve_mean": np.full((C, T), np.nan)}
+    for i, a in enumerate(cells):
+        x = np.asarray(a["best_position"])
+        out["best_position"][i, :, :x.shape[1]] = x
+        out["key_data"][i] = a["key_data"]
+        mean = np.asarray(a["curve"]).mean(axis=0)
+        out["curve_mean"][i, :len(mean)] = mean
+    return out
+
+
 _PACKED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def of(results) -> Archive:
-    """`results` as an archive: itself, or a `sweep.Results` packed (once)."""
+def of(results, positions: bool = False) -> Archive:
+    """`results` as an archive: itself, or a `sweep.Results` packed (once);
+    `positions`: one that keeps what the studies re-evaluate."""
     if isinstance(results, Archive):
+        if positions and not results.positions:
+            raise ValueError(f"{results.root or 'the archive'} keeps no final positions "
+                             "(a report's archive); a study writes its own (`edmo "
+                             "engineering` / `edmo uav`), or rebuild it from the results "
+                             "directory")
         return results
-    if results not in _PACKED:
-        _PACKED[results] = pack(results)
-    return _PACKED[results]
+    packed = _PACKED.setdefault(results, {})
+    if positions not in packed:
+        packed[positions] = pack(results, positions=positions)
+    return packed[positions]
 
 
 # ------------------------------------------------------------------ save and load
@@ -356,6 +410,16 @@ def load(path: str, reference: Optional[str] = None) -> Archive:
     if meta.get("format") != FORMAT:
         raise bad(f"archive format {meta.get('format')!r}, this code reads {FORMAT}")
     return Archive(arrays, meta, path, reference)
+
+
+def keep(arc: Archive, folder: str) -> Archive:
+    """`arc` saved as `folder`/archive.npz (unless it is that file) and read back:
+    what a study's report is written from, so that it rebuilds from the file alone."""
+    path = os.path.join(folder, FILE)
+    if not (arc.root and os.path.isfile(arc.root) and os.path.exists(path)
+            and os.path.samefile(path, arc.root)):
+        save(arc, path)
+    return load(path)
 
 
 def locate(path: str) -> Optional[str]:

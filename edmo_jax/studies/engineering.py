@@ -16,7 +16,10 @@ compiled apart (`share_compiled=False`): bundled into one program, the pressure
 vessel and the welded beam (both D = 4) gave DMO results that differ in the last
 bits from separate programs.
 
-The report reads the results back (`sweep.load`) and re-evaluates each run's final
+The report reads the results through the study's archive (`experiments.archive`,
+`pack(results, positions=True)`: every run's final design, fitness, evaluations
+and key, each cell's mean curve and times), written as `<out>/archive.npz`
+beside engineering.md and engineering.json, and re-evaluates each run's final
 design (`best_position`) on the host: objective, constraint values, largest
 violation and feasibility. A run's score is the objective of its final design when
 that design is feasible (largest scaled violation <= `FEASIBILITY_TOL`), else its
@@ -32,13 +35,14 @@ an evaluation budget equalises them).
 
 CLI: `edmo engineering --problems 1 2 3 --runs 30 --out results/engineering`, with
 the flags every `edmo` subcommand shares (`edmo engineering --help`); the hook is
-`add_subparser(subparsers)`.
+`add_subparser(subparsers)`. `edmo report results/engineering` (or its
+archive.npz) rebuilds engineering.md and engineering.json from the archive alone,
+byte for byte (`write_report`).
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
 import os
 import sys
@@ -49,7 +53,7 @@ import jax
 import numpy as np
 
 from edmo_jax import algorithms as registry
-from edmo_jax.experiments import protocols, stats
+from edmo_jax.experiments import archive, protocols, stats
 from edmo_jax.experiments import sweep as ex
 from problems import constraints as _ch
 from problems import engineering as _eng
@@ -120,7 +124,8 @@ def run_study(out: str, functions: Sequence = FUNCTIONS,
 
 
 def reevaluate(problem, label: str, arrays: dict, meta: dict) -> dict:
-    """One cell's final designs described on the host (see the module docstring)."""
+    """One cell's final designs described on the host (see the module docstring);
+    `arrays` as a study's archive gives them (`archive.Archive.cell`)."""
     x = np.asarray(arrays["best_position"])
     d = _ch.describe(problem, x, tol=FEASIBILITY_TOL)
     score = np.where(d["feasible"], d["objective"], d["fitness"])
@@ -131,7 +136,7 @@ def reevaluate(problem, label: str, arrays: dict, meta: dict) -> dict:
                 max_violation=np.asarray(d["max_violation"]),
                 feasible=np.asarray(d["feasible"]), positions=x,
                 constraints=np.asarray(d["constraints"]), n_evals=np.asarray(arrays["n_evals"]),
-                curve_mean=np.asarray(arrays["curve"]).mean(axis=0),
+                curve_mean=np.asarray(arrays["curve_mean"]),
                 key_data=np.asarray(arrays["key_data"]),
                 compile_s=float(meta.get("compile_s", 0.0)), run_s=float(meta.get("run_s", 0.0)),
                 fitness_mismatch=mismatch)
@@ -161,7 +166,7 @@ def statistics(results: List[dict], reference: str) -> List[dict]:
     return rows
 
 
-def settings(results: ex.Results) -> dict:
+def settings(results: archive.Archive) -> dict:
     spec, man = results.spec, results.manifest
     cells = list(man.get("cells", {}).values())
     return dict(runs=spec["runs"], **spec["budget"], seed=spec["seed"],
@@ -171,15 +176,19 @@ def settings(results: ex.Results) -> dict:
                 x64=spec["x64"], jax=man["versions"].get("jax"),
                 device=cells[0].get("device_kind", "?") if cells else "?",
                 platform=man["versions"].get("platform"),
-                git=ex.git_state(man["versions"]), results=results.root,
+                git=ex.git_state(man["versions"]),
+                results=results.extra.get("results", results.root),
                 cells_done=sum(results.has(a, f, d) for f, d in results.problems
                                for a in results.labels),
                 cells=len(results.problems) * len(results.labels))
 
 
-def study(results: ex.Results) -> dict:
-    """The report data of a results directory: settings, and per problem whose
-    cells are all done its raw results (`reevaluate`) and statistics."""
+def study(results) -> dict:
+    """The report data of a results directory (`sweep.Results`) or of a study's
+    archive: settings, and per problem whose cells are all done its raw results
+    (`reevaluate`) and statistics. Cells are read through their archive
+    (`archive.of(results, positions=True)`), so both give the same report."""
+    results = archive.of(results, positions=True)
     if results.suite != SUITE:
         raise ValueError(f"{results.root} holds a {results.suite!r} sweep, not {SUITE!r}")
     out = dict(settings=settings(results), problems=[])
@@ -367,22 +376,30 @@ def command_line(args) -> str:
     return " ".join(parts)
 
 
+def write_report(arc: archive.Archive, out: str) -> List[str]:
+    """engineering.md and engineering.json in `out`, from `arc` kept as
+    `out`/archive.npz and read back (`archive.keep`): the files a rebuild from that
+    archive alone writes, byte for byte (the command line is its `extra`)."""
+    arc = archive.keep(arc, out)
+    data = study(arc)
+    paths = [os.path.join(out, "engineering.md"), os.path.join(out, "engineering.json")]
+    with open(paths[0], "w") as fh:
+        fh.write(markdown(data, command=arc.extra.get("command")) + "\n")
+    with open(paths[1], "w") as fh:
+        json.dump(to_json(data), fh, indent=1, default=float)
+    return paths
+
+
 def run_from_args(args) -> int:
-    """`edmo engineering`: run (or resume) into `--out`, then write engineering.md and
-    engineering.json there."""
+    """`edmo engineering`: run (or resume) into `--out`, then write archive.npz,
+    engineering.md and engineering.json there."""
     results = run(sweep_from_args(args), args.out, progress=not args.quiet,
                   n_devices=args.devices)
     if args.no_report:
         return 0
-    data = study(results)
-    text = markdown(data, command=command_line(args))
-    text += f"\n\nGenerated {datetime.date.today().isoformat()}.\n"
-    path = os.path.join(args.out, "engineering.md")
-    with open(path, "w") as fh:
-        fh.write(text)
-    with open(os.path.join(args.out, "engineering.json"), "w") as fh:
-        json.dump(to_json(data), fh, indent=1, default=float)
-    print(f"report: {path}", file=sys.stderr)
+    arc = archive.pack(results, positions=True,
+                       extra=dict(kind=SUITE, command=command_line(args), results=args.out))
+    print(f"report: {write_report(arc, args.out)[0]}", file=sys.stderr)
     return 0
 
 

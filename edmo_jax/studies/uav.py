@@ -16,8 +16,11 @@ k, D, n)[r]` (paired runs), each (algorithm, scenario) cell is one
 killed study resumes it. Scenarios are compiled apart (`share_compiled=False`), so
 that Table 13's compile and run times are each scenario's own.
 
-The report reads the results back (`sweep.load`) and re-evaluates the final best
-path of every run on the host (all cost terms, feasibility). Table 12's columns:
+The report reads the results through the study's archive (`experiments.archive`,
+`pack(results, positions=True)`: every run's final path, cost, initial best,
+evaluations and key, each cell's mean curve and times), written as
+`<out>/archive.npz` beside uav.md, and re-evaluates the final best path of every
+run on the host (all cost terms, feasibility). Table 12's columns:
 best, worst, mean and standard deviation of the final cost over the runs
 (`stats.describe`) and the initial best fitness (best cost after the initial
 population, mean over runs); we add the number of feasible final paths, the mean
@@ -29,12 +32,14 @@ and that time divided by the number of runs.
 
 CLI: `edmo uav --scenario paper --runs 30 --out results/uav`, with the flags every
 `edmo` subcommand shares (`edmo uav --help`); the hook is `add_subparser(subparsers)`.
+`edmo report results/uav` (or its archive.npz) rebuilds uav.md and the
+uav_<scenario>.json from the archive alone, byte for byte, and redraws the
+figures (`write_report`).
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
 import os
 import sys
@@ -45,7 +50,7 @@ import jax
 import numpy as np
 
 import problems.uav as _uav
-from edmo_jax.experiments import stats
+from edmo_jax.experiments import archive, stats
 from edmo_jax.experiments import sweep as ex
 from edmo_jax.studies.engineering import default_algorithms
 
@@ -54,9 +59,10 @@ BUDGET = ex.Budget(pop_size=30, max_iters=200)
 RUNS = 30
 REFERENCE = "EDMO"
 DEFAULT_OUT = "edmo-uav"
+FIGURES = ("2d", "3d", "convergence")  # uav_<scenario>_<name>.png (`figures`)
 
 __all__ = ["default_algorithms", "sweep", "run", "run_study", "study", "studies",
-           "best_paths", "figures", "markdown", "to_json", "add_subparser"]
+           "best_paths", "figures", "markdown", "to_json", "write_report", "add_subparser"]
 
 
 def function_of(scenario: str) -> int:
@@ -108,7 +114,8 @@ def run_study(out: str, scenario: str = "paper", algorithms: Optional[Sequence] 
 
 
 def reevaluate(problem, label: str, arrays: dict, meta: dict) -> dict:
-    """One cell's final paths: every cost term re-evaluated on the host."""
+    """One cell's final paths: every cost term re-evaluated on the host; `arrays`
+    as a study's archive gives them (`archive.Archive.cell`)."""
     x = np.asarray(arrays["best_position"])
     terms = {k: np.asarray(v) for k, v in _uav.terms(problem, x).items()}
     reported = np.asarray(arrays["best_fitness"])
@@ -116,7 +123,8 @@ def reevaluate(problem, label: str, arrays: dict, meta: dict) -> dict:
                             / np.maximum(1.0, np.abs(terms["cost"]))))
     return dict(algorithm=label, cost=terms["cost"], terms=terms, positions=x,
                 initial_best=np.asarray(arrays["initial_best"]),
-                curves=np.asarray(arrays["curve"]), n_evals=np.asarray(arrays["n_evals"]),
+                curve_mean=np.asarray(arrays["curve_mean"]),
+                n_evals=np.asarray(arrays["n_evals"]),
                 key_data=np.asarray(arrays["key_data"]),
                 compile_s=float(meta.get("compile_s", 0.0)), run_s=float(meta.get("run_s", 0.0)),
                 fitness_mismatch=mismatch)
@@ -145,8 +153,11 @@ def statistics(results: List[dict], reference: str) -> List[dict]:
     return rows
 
 
-def study(results: ex.Results, scenario: str = "paper") -> dict:
-    """The report data of one scenario of a results directory (its cells must be done)."""
+def study(results, scenario: str = "paper") -> dict:
+    """The report data of one scenario of a results directory (`sweep.Results`) or
+    of a study's archive (its cells must be done). Cells are read through their
+    archive (`archive.of(results, positions=True)`), so both give the same report."""
+    results = archive.of(results, positions=True)
     if results.suite != SUITE:
         raise ValueError(f"{results.root} holds a {results.suite!r} sweep, not {SUITE!r}")
     f = function_of(scenario)
@@ -170,13 +181,16 @@ def study(results: ex.Results, scenario: str = "paper") -> dict:
                     x64=spec["x64"], jax=man["versions"].get("jax"),
                     device=cells[0].get("device_kind", "?"),
                     platform=man["versions"].get("platform"),
-                    git=ex.git_state(man["versions"]), results=results.root)
+                    git=ex.git_state(man["versions"]),
+                    results=results.extra.get("results", results.root))
     return dict(settings=settings, problem=problem, results=rows,
                 stats=statistics(rows, results.reference))
 
 
-def studies(results: ex.Results) -> List[dict]:
-    """`study` of every scenario of a results directory whose cells are all done."""
+def studies(results) -> List[dict]:
+    """`study` of every scenario of a results directory (or a study's archive)
+    whose cells are all done."""
+    results = archive.of(results, positions=True)
     out = []
     for f, d in results.problems:
         if all(results.has(a, f, d) for a in results.labels):
@@ -201,9 +215,9 @@ def figures(study: dict, out_dir: str, prefix: Optional[str] = None) -> List[str
     prefix = prefix or f"uav_{s['scenario']}"
     problem = study["problem"]
     paths = best_paths(study)
-    curves = {r["algorithm"]: r["curves"].mean(axis=0) for r in study["results"]}
+    curves = {r["algorithm"]: r["curve_mean"] for r in study["results"]}
     title = f"{s['scenario']}: best of {s['runs']} runs, N = {s['pop_size']}, T = {s['max_iters']}"
-    figs = {
+    figs = {  # the keys of FIGURES
         "2d": uav_plots.track_2d(problem, paths, title="2-D tracks, " + title),
         "3d": uav_plots.track_3d(problem, paths, title="3-D tracks, " + title),
         "convergence": uav_plots.convergence(
@@ -285,8 +299,7 @@ def to_json(study: dict) -> dict:
                 final_cost={r["algorithm"]: r["cost"].tolist() for r in study["results"]},
                 best_position={r["algorithm"]: r["positions"][int(np.argmin(r["cost"]))].tolist()
                                for r in study["results"]},
-                mean_curve={r["algorithm"]: r["curves"].mean(axis=0).tolist()
-                            for r in study["results"]})
+                mean_curve={r["algorithm"]: r["curve_mean"].tolist() for r in study["results"]})
 
 
 # -- CLI ----------------------------------------------------------------------------
@@ -341,27 +354,42 @@ def command_line(args) -> str:
     return " ".join(parts)
 
 
+def write_report(arc: archive.Archive, out: str, plots: bool = True) -> List[str]:
+    """uav.md and uav_<scenario>.json of every scenario of the sweep in `out`, from
+    `arc` kept as `out`/archive.npz and read back (`archive.keep`): the files a
+    rebuild from that archive alone writes, byte for byte (the command line, and
+    whether the report shows figures, are its `extra`). The figures are drawn
+    unless `plots` is false (uav.md names them either way)."""
+    arc = archive.keep(arc, out)
+    all_studies, figs, paths = [], {}, []
+    for f in arc.functions:
+        sc = _uav.SCENARIOS[f - 1]
+        data = study(arc, sc)
+        all_studies.append(data)
+        if arc.extra.get("plots", False):
+            figs[sc] = (figures(data, out) if plots else
+                        [f"uav_{sc}_{name}.png" for name in FIGURES])
+        paths.append(os.path.join(out, f"uav_{sc}.json"))
+        with open(paths[-1], "w") as fh:
+            json.dump(to_json(data), fh, indent=1, default=float)
+    paths.insert(0, os.path.join(out, "uav.md"))
+    with open(paths[0], "w") as fh:
+        fh.write(markdown(all_studies, command=arc.extra.get("command"),
+                          figures_by_scenario=figs) + "\n")
+    return paths
+
+
 def run_from_args(args) -> int:
-    """`edmo uav`: run (or resume) into `--out`, then write uav.md, uav_<scenario>.json
-    and the figures there."""
+    """`edmo uav`: run (or resume) into `--out`, then write archive.npz, uav.md,
+    uav_<scenario>.json and the figures there."""
     results = run(sweep_from_args(args), args.out, progress=not args.quiet,
                   n_devices=args.devices)
     if args.no_report:
         return 0
-    all_studies, figs = [], {}
-    for sc in _scenarios(args):
-        data = study(results, sc)
-        all_studies.append(data)
-        if not args.no_plots:
-            figs[sc] = figures(data, args.out)
-        with open(os.path.join(args.out, f"uav_{sc}.json"), "w") as fh:
-            json.dump(to_json(data), fh, indent=1, default=float)
-    text = markdown(all_studies, command=command_line(args), figures_by_scenario=figs)
-    text += f"\n\nGenerated {datetime.date.today().isoformat()}.\n"
-    path = os.path.join(args.out, "uav.md")
-    with open(path, "w") as fh:
-        fh.write(text)
-    print(f"report: {path}", file=sys.stderr)
+    arc = archive.pack(results, positions=True,
+                       extra=dict(kind=SUITE, command=command_line(args), results=args.out,
+                                  plots=not args.no_plots))
+    print(f"report: {write_report(arc, args.out)[0]}", file=sys.stderr)
     return 0
 
 

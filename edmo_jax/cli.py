@@ -11,6 +11,7 @@
     edmo report docs/results/cec2017_d30/archive.npz --out /tmp/r   # from the archive alone
     edmo report results/part --partial   # an unfinished sweep: what is missing, and
                                          # the ranks of the complete functions only
+    edmo report docs/results/engineering # a study's archive: its own report, rebuilt
     edmo --version
 
 Bad input or a bad path is one `edmo: error: ...` line naming the fix, exit code 2.
@@ -139,7 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Rebuild archive.npz, report.md, tables/ and plots/ of a "
                        "results directory, or rebuild report.md, tables/ and plots/ from an "
                        "archive alone (the compact file a report writes, small enough to "
-                       "commit). Every table and plot is made from the archive.")
+                       "commit). Every table and plot is made from the archive. A study's "
+                       "archive (written by `edmo engineering` / `edmo uav`) rebuilds that "
+                       "study's report (engineering.md and .json; uav.md, .json, figures).")
     p.add_argument("dir", help="results directory (with manifest.json and cells/), or an "
                                "archive.npz, or a folder holding one and no cells")
     p.add_argument("--out", default=None,
@@ -311,8 +314,53 @@ def cmd_ablation(args) -> int:
     return _execute(ablation_sweep(args), args)
 
 
+def _study_archive(path: str):
+    """The archive `path` names (the file, or a folder's archive.npz) when a study
+    wrote it, else None (a sweep's, or none; a damaged one beside cells is
+    rewritten from them by `report.build`)."""
+    from edmo_jax.experiments import archive
+    candidate = path if os.path.isfile(path) else os.path.join(path, archive.FILE)
+    if not os.path.isfile(candidate):
+        return None
+    try:
+        arc = archive.load(candidate)
+    except ValueError:
+        if archive.locate(path) is None:  # a results directory: report.build repacks it
+            return None
+        raise
+    return None if arc.kind == "sweep" else arc
+
+
+def _study_report(arc, args) -> int:
+    """`edmo report` of a study's archive: the study's own report, from it alone."""
+    from edmo_jax.studies import engineering, uav
+    if arc.kind not in ("engineering", "uav"):
+        raise ValueError(f"{arc.root} is the archive of the {arc.kind!r} study; rebuild its "
+                         "report with the study's own command (for the readings study: "
+                         "python benchmarks/readings_study.py --from-archive "
+                         f"{os.path.dirname(arc.root) or '.'})")
+    given = [f for f, v in (("--reference", args.reference), ("--note", args.note),
+                            ("--partial", args.partial), ("--per-function",
+                                                          args.per_function)) if v]
+    if given:
+        raise ValueError(f"{' '.join(given)}: options of a sweep's report; {arc.root} is the "
+                         f"{arc.kind} study's archive (edmo report {arc.root} rebuilds it)")
+    import jax
+    jax.config.update("jax_enable_x64", bool(arc.spec["x64"]))  # re-evaluated as it ran
+    out = args.out or os.path.dirname(arc.root) or "."
+    if arc.kind == "uav":
+        written = uav.write_report(arc, out, plots=not args.no_plots)
+    else:
+        written = engineering.write_report(arc, out)
+    print(f"report: {written[0]} (the {arc.kind} study, from {arc.root})")
+    return 0
+
+
 def cmd_report(args) -> int:
     from edmo_jax.experiments import report
+    study = _study_archive(args.dir)
+    if study is not None:
+        return _study_report(study, args)
     if args.note and not os.path.isfile(args.note):
         raise ValueError(f"--note {args.note}: no such file; give a Markdown file to put "
                          "at the top of report.md")

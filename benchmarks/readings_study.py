@@ -10,10 +10,14 @@ evaluations each variant spends. Errors are f - f*.
 
     python benchmarks/readings_study.py --budget cec --dims 10     # one part
     python benchmarks/readings_study.py                            # all four parts
+    python benchmarks/readings_study.py --from-archive docs/results/readings/cec-d10
 
-Each part writes docs/results/readings/<budget>-d<D>/ (report.md, runs.csv with
-every run's final error, details.csv) and keeps the sweep's cells (resumable) in
---store (default /tmp/edmo-readings), outside the repository. `--variants` runs a
+Each part writes docs/results/readings/<budget>-d<D>/ (archive.npz, the sweep's
+archive with the wall time and command in its `extra`; report.md, runs.csv with
+every run's final error, details.csv, all three made from that archive) and keeps
+the sweep's cells (resumable) in --store (default /tmp/edmo-readings), outside the
+repository. `--from-archive PART...` rebuilds the three files of each part from
+its archive.npz alone, byte for byte, into --out/<part> (default: in place). `--variants` runs a
 subset (labels of VARIANTS). The choice of the defaults does not depend on this
 study (docs/algorithm.md, "How defaults are chosen").
 """
@@ -28,7 +32,7 @@ import time
 import numpy as np
 
 from edmo_jax import cli
-from edmo_jax.experiments import report, sweep as ex
+from edmo_jax.experiments import archive, report, sweep as ex
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results" / "readings"
@@ -106,6 +110,15 @@ def write_report(res, dim: int, out: pathlib.Path, wall_s: float, command: str) 
     return "\n".join(lines[:20])
 
 
+def write_part(arc: archive.Archive, out: pathlib.Path) -> str:
+    """report.md, runs.csv and details.csv of one part in `out`, from `arc` kept as
+    `out`/archive.npz and read back (the wall time and command are its `extra`)."""
+    if arc.kind != "readings":
+        raise ValueError(f"{arc.root} is not a readings study's archive (kind {arc.kind!r})")
+    arc = archive.keep(arc, str(out))
+    return write_report(arc, arc.dims[0], out, arc.extra["wall_s"], arc.extra["command"])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", nargs="+", choices=list(BUDGETS), default=list(BUDGETS))
@@ -116,7 +129,16 @@ def main(argv=None):
                     help="a subset of CEC2017 functions (default all 29)")
     ap.add_argument("--store", default=os.path.join("/tmp", "edmo-readings"))
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--from-archive", nargs="+", default=None, metavar="PART",
+                    help="rebuild each part's report from its archive.npz alone (a file, or "
+                         "a folder holding one) into --out/<part>; runs nothing")
     args = ap.parse_args(argv)
+    if args.from_archive:
+        for part in args.from_archive:
+            path = part if os.path.isfile(part) else os.path.join(part, archive.FILE)
+            arc = archive.load(path)
+            print(write_part(arc, pathlib.Path(args.out) / arc.extra.get("part", "")))
+        return
     if REFERENCE not in args.variants:
         raise SystemExit(f"--variants must include the reference {REFERENCE}")
     labels = [v for v in VARIANTS if v in args.variants]
@@ -134,8 +156,10 @@ def main(argv=None):
                        ("" if args.runs == 30 else f" --runs {args.runs}") +
                        ("" if args.functions is None else
                         " --functions " + " ".join(map(str, args.functions))))
-            print(write_report(ex.load(store), dim,
-                               pathlib.Path(args.out) / f"{budget}-d{dim}", wall, command))
+            part = f"{budget}-d{dim}"
+            arc = archive.pack(ex.load(store), extra=dict(kind="readings", part=part,
+                                                          wall_s=wall, command=command))
+            print(write_part(arc, pathlib.Path(args.out) / part))
 
 
 if __name__ == "__main__":

@@ -301,8 +301,9 @@ def pack(results, band_points: int = BAND_POINTS, positions: bool = False,
             "band_points": band_points, "grid_per_decade": GRID_PER_DECADE}
     if extra is not None:
         meta["extra"] = extra
-    # Through JSON once, so an archive in memory equals the same archive loaded.
-    meta = json.loads(json.dumps(meta, default=experiment._json_default))
+    # Through JSON once (keys sorted, as `save` writes them), so an archive in
+    # memory equals the same archive loaded, down to the order of its dicts.
+    meta = json.loads(json.dumps(meta, default=experiment._json_default, sort_keys=True))
     return Archive(arrays, meta, getattr(results, "root", ""), results.reference)
 
 

@@ -1,8 +1,11 @@
 """The results archive: a report rebuilt from it alone is the report made from the
-cells, byte for byte; every committed report rebuilds from its archive; a damaged
-archive is named; the equal-evaluations verdict compares at one evaluation count."""
+cells, byte for byte; every committed report rebuilds from its archive (a sweep's
+tables, a study's report, the readings study's report: by the archive's kind); a
+damaged archive is named; the equal-evaluations verdict compares at one
+evaluation count."""
 
 import glob
+import importlib.util
 import io
 import os
 import shutil
@@ -19,6 +22,40 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 COMMITTED = sorted(os.path.dirname(p) for p in
                    glob.glob(os.path.join(REPO, "docs", "results", "**", archive.FILE),
                              recursive=True))
+#: The files of each kind of archive's report, compared byte for byte.
+REPORT_FILES = {"sweep": ("tables/**/*",),
+                "engineering": ("engineering.md", "engineering.json"),
+                "uav": ("uav.md", "uav_*.json"),
+                "readings": ("report.md", "runs.csv", "details.csv")}
+
+
+def readings_study():
+    """benchmarks/readings_study.py as a module (benchmarks/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(
+        "readings_study", os.path.join(REPO, "benchmarks", "readings_study.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def report_files(folder, kind):
+    return {os.path.relpath(p, folder): open(p, "rb").read() for pattern in REPORT_FILES[kind]
+            for p in glob.glob(os.path.join(folder, pattern), recursive=True)
+            if os.path.isfile(p)}
+
+
+def rebuild(folder, out):
+    """The report of `folder`'s archive rebuilt into `out` from the archive alone,
+    by the command of its kind: (kind, the files in `folder`, the rebuilt ones)."""
+    arc = archive.load(os.path.join(folder, archive.FILE))
+    if arc.kind == "sweep":
+        report.build(arc.root, out=out, plots=False)
+    elif arc.kind == "readings":
+        readings_study().main(["--from-archive", folder, "--out", out])
+        out = os.path.join(out, arc.extra["part"])
+    else:  # a study's: `edmo report` dispatches on the kind
+        assert cli.main(["report", folder, "--out", out, "--no-plots"]) == 0
+    return arc.kind, report_files(folder, arc.kind), report_files(out, arc.kind)
 
 
 def _files(folder, sub="tables"):
@@ -61,18 +98,65 @@ def test_report_from_the_archive_alone_is_identical(tiny, tmp_path, capsys):
         open(os.path.join(tiny, archive.FILE), "rb").read()
 
 
-@pytest.mark.parametrize("folder", ["tiny sweep"] + COMMITTED)
-def test_committed_report_rebuilds_identically(folder, tiny, tmp_path):
-    """Every report in docs/results with an archive (and the tiny sweep's, so that
-    the test always runs): its tables rebuilt from the archive, byte for byte."""
-    folder = tiny if folder == "tiny sweep" else folder
-    out = str(tmp_path / "rebuilt")
-    report.build(os.path.join(folder, archive.FILE), out=out, plots=False)
-    committed, rebuilt = _files(folder), _files(out)
-    assert committed, f"{folder} has an archive but no tables"
+@pytest.fixture(scope="module")
+def readings(tmp_path_factory):
+    """A part of the readings study (its sweep, cells written without running: the
+    reference and a variant, two functions) and its report, written from its archive."""
+    rs = readings_study()
+    sweep = rs.study("cec", 10, ["EDMO-v0.1", "EDMO"], runs=6, functions=(1, 3))
+    root = str(tmp_path_factory.mktemp("readings") / "cells")
+    store = ex.Store.open(root, sweep)
+    rng = np.random.default_rng(0)
+    for cell in sweep.cells():
+        opt, runs = 100.0 * cell.function, sweep.runs
+        curve = opt + np.geomspace(1e4, 1.0, 20)[None, :] * (1 + rng.random((runs, 1)))
+        evals = np.tile(50 + 5000 * np.arange(1, 21), (runs, 1))
+        by_phase = np.column_stack([np.full(runs, 50), evals[:, -1] - 50 - 80000,
+                                    np.full(runs, 80000)])
+        store.write_cell(cell, {
+            "best_fitness": curve[:, -1], "best_position": rng.random((runs, 10)),
+            "curve": curve, "evals": evals, "n_evals": evals[:, -1],
+            "evals_by_phase": by_phase, "initial_best": curve[:, 0],
+            "n_nonfinite": np.zeros(runs, int), "key_data": ex.run_keys(0, "cec2017",
+                                                                         cell.function, 10, runs)},
+            {"cell": cell.id, "label": cell.label, "suite": "cec2017",
+             "function": cell.function, "dim": 10, "optimum": opt, "runs": runs,
+             "phases": ["init", "dmo", "bdfss"], "n_evals": {"mean": float(evals[0, -1])},
+             "evals_by_phase": {"init": 50, "dmo": 20000, "bdfss": 80000},
+             "compile_s": 1.0, "run_s": 0.5})
+    out = tmp_path_factory.mktemp("readings_out") / "cec-d10"
+    arc = archive.pack(ex.load(root), extra=dict(kind="readings", part="cec-d10", wall_s=83.25,
+                                                 command="python benchmarks/readings_study.py"))
+    rs.write_part(arc, out)
+    return root, str(out)
+
+
+def test_readings_report_from_its_archive_is_the_one_from_the_cells(readings, tmp_path):
+    root, part = readings
+    files = report_files(part, "readings")
+    assert sorted(files) == ["details.csv", "report.md", "runs.csv"]
+    assert b"wall time 1.4 min" in files["report.md"] and b"| EDMO | EDMO | " in files["report.md"]
+    # written from the cells directly (no archive file): the same bytes
+    readings_study().write_report(ex.load(root), 10, tmp_path / "cells", 83.25,
+                                  "python benchmarks/readings_study.py")
+    assert report_files(str(tmp_path / "cells"), "readings") == files
+    # a readings archive is not a sweep's report: `edmo report` names its command
+    assert cli.main(["report", part, "--no-plots"]) == 2
+    assert report_files(part, "readings") == files and not os.path.exists(
+        os.path.join(part, "tables"))
+
+
+@pytest.mark.parametrize("folder", ["tiny sweep", "tiny readings"] + COMMITTED)
+def test_committed_report_rebuilds_identically(folder, tiny, readings, tmp_path):
+    """Every report in docs/results with an archive (and a tiny sweep's and a
+    readings part's, so that the test always runs): rebuilt from the archive alone
+    by the command its kind names, its files byte for byte."""
+    folder = {"tiny sweep": tiny, "tiny readings": readings[1]}.get(folder, folder)
+    kind, committed, rebuilt = rebuild(folder, str(tmp_path / "rebuilt"))
+    assert committed, f"{folder} has a {kind} archive but no report files"
     assert sorted(rebuilt) == sorted(committed)
     for name in committed:
-        assert rebuilt[name] == committed[name], f"{folder}/tables/{name} differs"
+        assert rebuilt[name] == committed[name], f"{folder}/{name} differs"
 
 
 def test_archive_holds_what_the_cells_hold(tiny):

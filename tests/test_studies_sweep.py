@@ -1,14 +1,17 @@
 """The engineering and UAV studies on the sweep engine (tiny sizes): a killed study
 resumes to the arrays of an uninterrupted one, runs are paired across algorithms,
 a directory of other problem options is refused, a study cell equals a direct
-`jax.jit(jax.vmap(run))` on the keys of `sweep.run_keys` bit for bit, and
-`edmo engineering` / `edmo uav` write their reports from the results directory.
+`jax.jit(jax.vmap(run))` on the keys of `sweep.run_keys` bit for bit,
+`edmo engineering` / `edmo uav` write their reports from the results directory, and
+`edmo report` rebuilds them from the study's archive alone, byte for byte.
 
 Two PSO configurations stand in for the study's algorithms: they compile fastest,
 and differ only in their update, so they draw the same initial population when
 their keys are the same."""
 
+import json
 import os
+import shutil
 
 import jax
 import numpy as np
@@ -16,8 +19,9 @@ import pytest
 
 import problems
 from edmo_jax import algorithms, cli
-from edmo_jax.experiments import sweep as ex
+from edmo_jax.experiments import archive, sweep as ex
 from edmo_jax.studies import engineering, uav
+from test_archive import rebuild, report_files
 
 ALGOS = ("PSO", "P2=PSO[c1=1.5]")
 BUDGET = ex.Budget(pop_size=6, max_iters=4)
@@ -211,3 +215,62 @@ def test_fixed_dimension_suites_take_no_dims(tmp_path):
         ex.Sweep(suite="cec2020", algorithms=("PSO",)).cells()
     # The same problem named twice is one problem (issue 15: duplicates are merged).
     assert engineering.sweep(functions=("spring", 2)).functions == (2,)
+
+
+def test_study_report_rebuilds_from_its_archive_alone(uninterrupted, tmp_path):
+    """The study's report, written beside its archive: the same from the cells in
+    memory; with the cells deleted, `edmo report` rebuilds it byte for byte (into
+    another folder without figures, and in place with them)."""
+    name, root = uninterrupted
+    out = str(tmp_path / "study")
+    shutil.copytree(root, out)  # every cell done: the command only writes the report
+    flags = ["--algorithms", *ALGOS, "--runs", str(RUNS), "--pop", str(BUDGET.pop_size),
+             "--iters", str(BUDGET.max_iters), "--seed", "2", "--out", out,
+             "--no-compile-cache", "-q"]
+    extra = {"engineering": ["--problems", "spring", "cantilever"],
+             "uav": ["--scenario", "paper", "--n-waypoints", "2"]}[name]
+    assert cli.main([name, *extra, *flags]) == 0
+    files = report_files(out, name)
+    assert sorted(files) == {"engineering": ["engineering.json", "engineering.md"],
+                             "uav": ["uav.md", "uav_paper.json"]}[name]
+    arc = archive.load(os.path.join(out, archive.FILE))
+    assert arc.kind == name and arc.extra["results"] == out
+    res = ex.load(out)
+    for f, d in res.problems:  # what the study re-evaluates, kept exactly
+        for a in res.labels:
+            cells, kept = res.cell(a, f, d)[0], arc.cell(a, f, d)[0]
+            for k in ("best_position", "best_fitness", "n_evals", "initial_best", "key_data"):
+                np.testing.assert_array_equal(kept[k], cells[k], err_msg=k)
+            np.testing.assert_array_equal(kept["curve_mean"], cells["curve"].mean(axis=0))
+    # from the cells (packed in memory) the report data is the archive's
+    module = {"engineering": engineering, "uav": uav}[name]
+    data = engineering.study(res) if name == "engineering" else uav.study(res, "paper")
+    js = files["engineering.json" if name == "engineering" else "uav_paper.json"]
+    assert json.dumps(module.to_json(data), indent=1, default=float).encode() == js
+    if name == "engineering":
+        assert (engineering.markdown(data, command=arc.extra["command"]) + "\n").encode() \
+            == files["engineering.md"]
+    else:
+        figures = [f"uav_paper_{n}.png" for n in uav.FIGURES]
+        assert all(os.path.getsize(os.path.join(out, f)) > 1000 for f in figures)
+        assert all(f"![{f}]({f})".encode() in files["uav.md"] for f in figures)
+    # the cells deleted: from the archive alone
+    shutil.rmtree(os.path.join(out, "cells"))
+    os.remove(os.path.join(out, "manifest.json"))
+    kind, kept, rebuilt = rebuild(out, str(tmp_path / "rebuilt"))  # --no-plots
+    assert kind == name and rebuilt == kept == files
+    assert not glob_png(str(tmp_path / "rebuilt"))
+    for f in files:
+        os.remove(os.path.join(out, f))
+    for png in glob_png(out):
+        os.remove(png)
+    assert cli.main(["report", out]) == 0
+    assert report_files(out, name) == files
+    assert len(glob_png(out)) == (3 if name == "uav" else 0)
+    # a sweep's report options do not apply to a study's archive
+    assert cli.main(["report", out, "--reference", "P2"]) == 2
+
+
+def glob_png(folder):
+    return [os.path.join(folder, n) for n in os.listdir(folder) if n.endswith(".png")] \
+        if os.path.isdir(folder) else []

@@ -158,8 +158,8 @@ class Archive:
         if self.positions:
             arrays["best_position"] = self.arrays["best_position"][i, :, :dim]
             arrays["key_data"] = self.arrays["key_data"][i]
-            # the band's last iteration is the curve's length (`_band`)
-            arrays["curve_mean"] = self.arrays["curve_mean"][i, :self.arrays["band_iteration"][i].max()]
+            t = self.arrays["band_iteration"][i].max()  # the curve's length (`_band`)
+            arrays["curve_mean"] = self.arrays["curve_mean"][i, :t]
         return arrays, meta
 
     def optimum(self, label: str, function: int, dim: int) -> float:

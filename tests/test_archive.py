@@ -307,3 +307,19 @@ def test_damaged_archive_is_named(tiny, tmp_path, capsys):
     open(str(tmp_path / "text.npz"), "w").write("not a zip")
     with pytest.raises(ValueError, match="text.npz: not a readable archive"):
         archive.load(str(tmp_path / "text.npz"))
+
+
+def test_a_sweep_report_never_replaces_a_study_archive(tiny, tmp_path):
+    """`report.build` on a folder whose archive.npz is a study's (engineering, UAV,
+    readings) refuses, naming the file, instead of overwriting it with a sweep's."""
+    src = str(tmp_path / "sweep")
+    shutil.copytree(tiny, src)
+    arc = archive.pack(ex.load(src), extra={"kind": "engineering"})
+    archive.save(arc, os.path.join(src, archive.FILE))
+    before = open(os.path.join(src, archive.FILE), "rb").read()
+    with pytest.raises(ValueError, match="engineering archive"):
+        report.build(src, plots=False)
+    assert open(os.path.join(src, archive.FILE), "rb").read() == before
+    shutil.rmtree(os.path.join(src, "cells"))
+    with pytest.raises(ValueError, match="engineering archive"):
+        report.build(src, plots=False)

@@ -529,6 +529,16 @@ def source(root: str, reference: Optional[str] = None):
     return None, experiment.load(root, reference)
 
 
+def _study_kind(path: str) -> Optional[str]:
+    """The kind of the archive at `path` when it is a study's (not a sweep's); None
+    when there is none, or a damaged one (the cells then rebuild it)."""
+    try:
+        kind = archive.load(path).kind if os.path.exists(path) else "sweep"
+    except ValueError:
+        return None
+    return None if kind == "sweep" else kind
+
+
 def build(root: str, out: Optional[str] = None, plots: bool = True,
           formats: Sequence[str] = ("png", "pdf"), convergence_x: Sequence[str] =
           ("iterations", "evaluations"), per_function_plots: bool = False,
@@ -552,6 +562,12 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
     if incomplete and not partial:
         raise ValueError(incomplete)
     path = os.path.join(out, archive.FILE)
+    if arc is not None and arc.kind != "sweep":
+        raise ValueError(f"{arc.root} is a {arc.kind} archive; rebuild it with `edmo report "
+                         f"{arc.root}`, which writes that study's own report")
+    if arc is None and _study_kind(path):
+        raise ValueError(f"{path} is a {_study_kind(path)} archive: writing a sweep report "
+                         "here would replace it; give another --out")
     if arc is None:
         archive.save(archive.pack(cells), path)
     elif not (os.path.exists(path) and os.path.samefile(path, arc.root)):

@@ -12,11 +12,19 @@ differences) from the mean 30-run time of the three functions.
 
 With `--iters T'` < 500 the runs last T' iterations and the times are scaled by
 500 / T' (an iteration costs the same throughout a run); the table says so.
+
+    python benchmarks/edmo_speed.py --ab-draws --dims 30 --iters 100
+
+compares, in one process, the 30-run programs with today's random draws against
+the same programs with the draws before issue 16 (`PREVIOUS_DRAWS`, patched in
+while tracing), each with the real and with a free objective, all four called in
+turn; it writes its own section of docs/benchmarks.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import statistics
 import sys
@@ -29,6 +37,7 @@ jax.config.update("jax_enable_x64", True)
 
 import problems  # noqa: E402
 from edmo_jax import edmo  # noqa: E402
+from edmo_jax.strategies import dmo  # noqa: E402
 from doc_sections import write_section  # noqa: E402  (benchmarks/)
 from timing import alternating  # noqa: E402
 
@@ -44,6 +53,94 @@ def _free_axis(params, x, delta):
     # path never forms, and the "free" run would not be a lower bound.
     zero = x * 0.0 + params
     return zero, zero
+
+
+# The draws as they were before issue 16: (module, attribute, replacement).
+PREVIOUS_DRAWS = [(dmo, "alpha_roulette", dmo.gumbel_roulette)]
+
+
+@contextlib.contextmanager
+def previous_draws():
+    """Trace with the draws of `PREVIOUS_DRAWS` in place of today's."""
+    saved = [(mod, name, getattr(mod, name)) for mod, name, _ in PREVIOUS_DRAWS]
+    try:
+        for mod, name, fn in PREVIOUS_DRAWS:
+            setattr(mod, name, fn)
+        yield
+    finally:
+        for mod, name, fn in saved:
+            setattr(mod, name, fn)
+
+
+def free_problem(problem):
+    """The same box and dimension, with a free objective and a free axis path."""
+    return problems.Problem(_free, jnp.asarray(1.0), problem.lower, problem.upper,
+                            name="free", dim=problem.dim, axis_objective=_free_axis)
+
+
+def measure_ab(name, problem, iters, runs, repeats):
+    """30-run times, today's draws against the previous ones, real and free objective."""
+    cfg = edmo.preset(name, pop_size=50, max_iters=iters)
+    keys = jax.random.split(jax.random.key(0), runs)
+    free = free_problem(problem)
+
+    def compiled(prob, previous):
+        program = jax.jit(lambda k, p: jax.vmap(edmo.run, in_axes=(0, None, None))(k, p, cfg))
+        with previous_draws() if previous else contextlib.nullcontext():
+            exe = program.lower(keys, prob).compile()
+        return lambda: exe(keys, prob)
+
+    calls = [compiled(prob, prev) for prev in (False, True) for prob in (problem, free)]
+    t_now, free_now, t_prev, free_prev = alternating(calls, repeats)
+    floor = float("nan")
+    if not cfg.bdfss:
+        n_evals = int(jax.jit(lambda k: edmo.run(k, problem, cfg).n_evals)(keys[0]))
+        floor = runs * n_evals / objective_rate(problem, 10 * runs * cfg.pop_size, repeats)
+    return dict(t_now=t_now, t_prev=t_prev, share_now=max(0.0, 1 - free_now / t_now),
+                share_prev=max(0.0, 1 - free_prev / t_prev), floor=floor)
+
+
+def render_ab(args, rows) -> str:
+    scale = 500 / args.iters
+    lines = [
+        f"Command: `python benchmarks/edmo_speed.py --ab-draws --dims {' '.join(map(str, args.dims))} "
+        f"--iters {args.iters} --repeats {args.repeats}`. {args.runs} vmapped runs, N = 50, T' = "
+        f"{args.iters} iterations, times scaled by 500 / T' to T = 500; float64, JAX "
+        f"{jax.__version__}, {jax.devices()[0].platform}, 2 shared cores. In one process: the "
+        "program with today's draws and the same program traced with the draws before issue 16 "
+        "(`PREVIOUS_DRAWS`), each with the real objective and with a free one, the four called in "
+        f"turn, medians of {args.repeats} calls. Objective share: 1 - free / real. Floor (DMO): the "
+        "runs' evaluations at the objective's own batched rate.",
+        "",
+        "| algorithm | function | D | 30 runs, before (s) | 30 runs, after (s) | before / after "
+        "| objective share, before | after | floor (s) | after / floor | before / floor |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, fn, dim, m in rows:
+        fl = m["floor"]
+        lines.append(
+            f"| {name} | F{fn} | {dim} | {m['t_prev'] * scale:.3f} | {m['t_now'] * scale:.3f} | "
+            f"{m['t_prev'] / m['t_now']:.2f}x | {100 * m['share_prev']:.0f}% | "
+            f"{100 * m['share_now']:.0f}% | "
+            + ("- | - | - |" if fl != fl else
+               f"{fl * scale:.3f} | {m['t_now'] / fl:.2f}x | {m['t_prev'] / fl:.2f}x |"))
+    return "\n".join(lines)
+
+
+def main_ab(args):
+    rows = []
+    for dim in args.dims:
+        for fn in args.functions:
+            p = problems.make("cec2017", fn, dim=dim)
+            for name in args.algorithms:
+                m = measure_ab(name, p, args.iters, args.runs, args.repeats)
+                rows.append((name, fn, dim, m))
+                print(name, f"F{fn}", f"D={dim}", {k: round(v, 4) for k, v in m.items()},
+                      file=sys.stderr, flush=True)
+                if not args.no_write:
+                    write_section("edmo_draws_ab", "### Random draws of issue 16: before and after",
+                                  render_ab(args, rows))
+    print(render_ab(args, rows))
 
 
 def timed(fn, *args, repeats=3):
@@ -78,8 +175,7 @@ def measure(name, problem, iters, runs, repeats, share=True):
     share_value = float("nan")
     generic_share = None
     if share:  # one more compilation: the same run with a free objective
-        free = problems.Problem(_free, jnp.asarray(1.0), problem.lower, problem.upper,
-                                name="free", dim=problem.dim, axis_objective=_free_axis)
+        free = free_problem(problem)
         t_real, t_free = alternating([lambda: batch(keys, problem, cfg),
                                       lambda: batch(keys, free, cfg)], max(repeats, 7))
         share_value = max(0.0, 1.0 - t_free / t_real)
@@ -112,8 +208,12 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--share-dims", type=int, nargs="+", default=[30],
                     help="dimensions at which to measure the objective's share")
+    ap.add_argument("--ab-draws", action="store_true",
+                    help="today's draws against those before issue 16 (see the docstring)")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
+    if args.ab_draws:
+        return main_ab(args)
     rows, protocol = [], {}
     for dim in args.dims:
         iters = args.iters_large if (dim >= 100 and args.iters_large) else args.iters

@@ -256,7 +256,7 @@ def _forage(key, state, problem, config, tracker):
     x, f = state.population, state.fitness
     n = x.shape[0]
     k_sel, k_partner, k_move, k_fix = jax.random.split(key, 4)
-    target = jax.random.categorical(k_sel, dmo.alpha_logits(f), shape=(n,))
+    target = dmo.alpha_roulette(k_sel, f, n)
     partner = dmo.partner_indices(k_partner, target, n)
     cand = dmo.food_source(k_move, x[target], x[partner], config.peep)
     cand = bounds.repair(cand, problem.lower, problem.upper, config.boundary, k_fix)

@@ -385,7 +385,10 @@ OLD_RESULTS = {
 
 
 @pytest.mark.parametrize("name,max_evals", list(OLD_RESULTS))
-def test_old_results_reproduce_bit_for_bit(name, max_evals):
+def test_old_results_reproduce_bit_for_bit(name, max_evals, monkeypatch):
+    # with the alpha roulette's draw of then (changed in issue 16: same distribution,
+    # other numbers; docs/algorithm.md, "Random draws")
+    monkeypatch.setattr(dmo, "alpha_roulette", dmo.gumbel_roulette)
     problem = problems.make("cec2017", 5, D)
     cfg = edmo.preset(name, pop_size=20, max_iters=10 if max_evals is None else 10**6,
                       max_evals=max_evals)

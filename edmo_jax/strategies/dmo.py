@@ -26,6 +26,42 @@ def alpha_logits(fitness: jax.Array) -> jax.Array:
     return jnp.where(finite, logits, -jnp.inf)
 
 
+def alpha_roulette(key: jax.Array, fitness: jax.Array, n_draws: int) -> jax.Array:
+    """`n_draws` independent roulette draws of Eq. 2's alpha, `P(i) = F_i / sum F`,
+    with `F = exp(alpha_logits(fitness))` (the largest weight is 1: nothing overflows).
+
+    Inverse CDF, as DMOA.m's `RouletteWheelSelection`: one uniform per draw. The same
+    distribution as `jax.random.categorical(key, alpha_logits(fitness))`, whose
+    Gumbel-max trick draws an `(n_draws, n)` table and takes two logarithms of each
+    entry (docs/algorithm.md, "Random draws").
+    """
+    weights = jnp.exp(alpha_logits(fitness))
+    return inverse_cdf(weights, jax.random.uniform(key, (n_draws,), weights.dtype))
+
+
+def gumbel_roulette(key: jax.Array, fitness: jax.Array, n_draws: int) -> jax.Array:
+    """`alpha_roulette` as it was drawn before issue 16 (`jax.random.categorical`):
+    the same distribution, other numbers. Kept so that results made before then
+    can be reproduced by putting it in `alpha_roulette`'s place while tracing."""
+    return jax.random.categorical(key, alpha_logits(fitness), shape=(n_draws,))
+
+
+def inverse_cdf(weights: jax.Array, u: jax.Array) -> jax.Array:
+    """For each `u` in `[0, 1)`, the first index whose interval of the cumulative
+    weights holds `u * sum(weights)`: index `i` has probability `weights_i / sum`.
+
+    A zero weight is never chosen, whatever the order in which XLA sums the prefix:
+    only members with a positive weight have an interval end (the running maximum of
+    their cumulative sums, so the ends are sorted), and `u * total < total` for every
+    `u` that `jax.random.uniform` gives (its largest, 1 - ulp, times `total` rounds
+    below `total`). With every weight zero (no finite fitness) the index is the last.
+    """
+    ends = jax.lax.cummax(jnp.where(weights > 0, jnp.cumsum(weights), -jnp.inf))
+    total = jnp.maximum(ends[-1], 0.0)
+    i = jnp.searchsorted(ends, u * total, side="right")
+    return jnp.minimum(i, weights.shape[0] - 1)
+
+
 def partner_indices(key: jax.Array, i: jax.Array, n: int) -> jax.Array:
     """A uniformly random `k != i` for each entry of `i` (Eq. 3's `x_rand`)."""
     k = jax.random.randint(key, i.shape, 0, n - 1)

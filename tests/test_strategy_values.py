@@ -356,10 +356,8 @@ def test_non_finite_coordinates_go_to_the_centre(method):
     assert np.all(np.isfinite(out))
 
 
-@pytest.mark.xfail(strict=True, reason="bounds.repair's docstring says non-finite "
-                   "coordinates are resampled uniformly for 'random'; the code puts them "
-                   "at the box centre first, so they are never resampled")
 def test_random_resamples_non_finite_coordinates_as_documented():
+    """(A strict xfail until the fifth session: the code put them at the centre.)"""
     x = jnp.array([[jnp.nan, 0.5, 1.2]])
     key = jax.random.key(4)
     out = np.asarray(bounds.repair(x, LO, UP, "random", key))

@@ -30,8 +30,8 @@ def repair(x: jax.Array, lower: jax.Array, upper: jax.Array, method: str = "clip
     "random" and replaced by the box centre otherwise, so nothing non-finite ever
     reaches a position.
     """
-    centre = 0.5 * (lower + upper)
-    x = jnp.where(jnp.isfinite(x), x, centre)
+    finite = jnp.isfinite(x)
+    x = jnp.where(finite, x, 0.5 * (lower + upper))
     if method == "clip":
         return jnp.clip(x, lower, upper)
     if method == "reflect":
@@ -44,7 +44,7 @@ def repair(x: jax.Array, lower: jax.Array, upper: jax.Array, method: str = "clip
         if key is None:
             raise ValueError('boundary="random" needs a key')
         fresh = jax.random.uniform(key, x.shape, x.dtype, lower, upper)
-        outside = (x < lower) | (x > upper)
+        outside = (x < lower) | (x > upper) | ~finite
         return jnp.where(outside, fresh, x)
     check_method(method)
     raise AssertionError  # unreachable

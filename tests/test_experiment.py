@@ -177,3 +177,17 @@ def test_cells_of_some_labels_first_then_the_rest(uninterrupted, tmp_path):
             assert json.load(open(os.path.join(root, "cells", name)))["code"]
     with pytest.raises(ValueError, match="valid labels"):
         ex.run(tiny_sweep(algorithms=ALGOS), root, progress=False, labels=["CMA-ES"])
+
+
+def test_default_functions_are_each_dimensions_own():
+    """CEC2020 F7 is not defined at D = 5 (problems.registry): a sweep over D = 10 and 5 with the
+    default functions runs every function at 10 and the defined ones at 5, in either
+    order of the dimensions, and its results directory lists exactly those problems."""
+    for dims in ((10, 5), (5, 10)):
+        s = ex.Sweep(suite="cec2020", dims=dims, algorithms=["DMO"])
+        at5 = [f for f, d in s.problems() if d == 5]
+        at10 = [f for f, d in s.problems() if d == 10]
+        assert at10 == list(range(1, 11)) and at5 == [1, 2, 3, 4, 5, 6, 8, 9, 10]
+        assert s.spec()["problem_dims"] == [list(p) for p in s.problems()]
+    plain = ex.Sweep(suite="cec2020", dims=(10,), algorithms=["DMO"])
+    assert "problem_dims" not in plain.spec()  # plain sweeps keep their spec

@@ -290,6 +290,9 @@ class Sweep:
         if not self.dims:
             raise ValueError(f"a sweep needs at least one dimension; {self.suite} supports "
                              f"{list(problems_pkg.dims(self.suite))}")
+        if self.functions is None:  # each dimension's own defaults (CEC2020 F7: not at D = 5)
+            return tuple((p.function, d) for d in self.dims
+                         for p in problems_pkg.suite(self.suite, d))
         return tuple((f, d) for d in self.dims for f in self.resolved_functions())
 
     def build(self, function: int, dim: int):
@@ -310,9 +313,10 @@ class Sweep:
     def resolved_functions(self) -> Tuple[int, ...]:
         """The function numbers, checked against the suite (raises listing valid ones)."""
         valid = problems_pkg.functions(self.suite)  # raises for an unknown suite
-        if self.functions is None:
-            dim = self.dims[0] if self.dims else None
-            return tuple(p.function for p in problems_pkg.suite(self.suite, dim))
+        if self.functions is None:  # the union of every dimension's defaults
+            dims = self.dims or (None,)
+            have = {p.function for d in dims for p in problems_pkg.suite(self.suite, d)}
+            return tuple(f for f in valid if f in have)
         bad = [f for f in self.functions if f not in valid]
         if bad:
             raise ValueError(f"{self.suite}: unknown function(s) {bad}; valid: {list(valid)}")
@@ -336,7 +340,8 @@ class Sweep:
         }
         # Only where used, so that the spec of a plain CEC sweep (and the results
         # directories it accepts) stays what it was.
-        if self.fixed_dims:
+        if self.fixed_dims or self.problems() != tuple(
+                (f, d) for d in self.dims for f in self.resolved_functions()):
             out["problem_dims"] = [list(p) for p in self.problems()]
         if self.problem_options:
             out["problem_options"] = dict(self.problem_options)

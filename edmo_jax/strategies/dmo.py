@@ -58,7 +58,9 @@ def inverse_cdf(weights: jax.Array, u: jax.Array) -> jax.Array:
     """
     ends = jax.lax.cummax(jnp.where(weights > 0, jnp.cumsum(weights), -jnp.inf))
     total = jnp.maximum(ends[-1], 0.0)
-    i = jnp.searchsorted(ends, u * total, side="right")
+    # n comparisons per draw, no loop: the same index as the default binary search
+    # (a while loop in the program), for a smaller program.
+    i = jnp.searchsorted(ends, u * total, side="right", method="compare_all")
     return jnp.minimum(i, weights.shape[0] - 1)
 
 

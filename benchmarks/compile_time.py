@@ -13,6 +13,13 @@ sweep cell is compiled with on CPU), and the run time of 30 runs under each
 
     python benchmarks/compile_time.py --iters 100          # writes its section of docs/benchmarks.md
     python benchmarks/compile_time.py --algorithms EDMO --no-write
+    python benchmarks/compile_time.py --option-study --iters 50   # its own section
+
+`--option-study` compiles the F5 cell program of each algorithm with the sweep
+options and with each candidate of `OPTION_CANDIDATES` added, in turn, with JAX's
+in-memory caches cleared before each compilation (lowering not timed); reports the
+median compile time, the run time (alternating calls) and whether the outputs are
+bit for bit those of the sweep options.
 
 Timings on a loaded machine are noisy; compare rows of one run of the script.
 """
@@ -21,9 +28,11 @@ from __future__ import annotations
 
 import argparse
 import re
+import statistics
 import time
 
 import jax
+import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
@@ -63,6 +72,63 @@ def measure(label: str, problem, iters: int, repeats: int) -> list:
     return [[label, lower_s, lines, ops, name, c, r] for (name, c), r in zip(rows, runs)]
 
 
+OPTION_CANDIDATES = {
+    "sweep options": {},
+    "+ xla_llvm_disable_expensive_passes": {"xla_llvm_disable_expensive_passes": True},
+    "+ xla_cpu_use_fusion_emitters=False": {"xla_cpu_use_fusion_emitters": False},
+    "+ xla_backend_optimization_level=1": {"xla_backend_optimization_level": 1},
+}
+
+
+def option_study(label: str, problem, iters: int, repeats: int, compile_repeats: int) -> list:
+    algo = algorithms.get(label)
+    cfg = algo.config(pop_size=POP, max_iters=iters)
+    program = sweep._cell_program(algo, cfg)
+    kd = sweep.run_keys(0, "cec2017", 5, D, RUNS)
+    base = distributed.CPU_COMPILER_OPTIONS
+    compiles = {name: [] for name in OPTION_CANDIDATES}
+    exes = {}
+    for _ in range(compile_repeats):
+        for name, extra in OPTION_CANDIDATES.items():
+            jax.clear_caches()  # else the second compilation of a program is a cache hit
+            lowered = jax.jit(program).lower(kd, problem)
+            t0 = time.perf_counter()
+            exes[name] = lowered.compile(compiler_options={**base, **extra})
+            compiles[name].append(time.perf_counter() - t0)
+    outs = {name: jax.tree.map(np.asarray, exe(kd, problem)) for name, exe in exes.items()}
+    ref = outs["sweep options"]
+    runs = alternating([lambda e=e: e(kd, problem) for e in exes.values()], repeats)
+    rows = []
+    for (name, exe), run in zip(exes.items(), runs):
+        same = jax.tree.all(jax.tree.map(lambda a, b: np.array_equal(a, b, equal_nan=True),
+                                         ref, outs[name]))
+        rows.append([label, name, statistics.median(compiles[name]), run, same])
+    return rows
+
+
+def main_option_study(args) -> None:
+    f5 = problems.make("cec2017", 5, D)
+    rows = []
+    for label in args.algorithms:
+        for r in option_study(label, f5, args.iters, args.repeats, args.compile_repeats):
+            rows.append(r)
+            print("{:8s} {:40s} compile {:6.2f} s  run {:6.3f} s  bit for bit {}".format(*r),
+                  flush=True)
+    body = ("| algorithm | options | compile (s) | run, 30 runs (s) | outputs bit for bit |\n"
+            "|---|---|---:|---:|---|\n" + "".join(
+                f"| {a} | {n} | {c:.2f} | {r:.3f} | {'yes' if same else 'no'} |\n"
+                for a, n, c, r, same in rows))
+    body += (f"\nCEC2017 F5, D = {D}, N = {POP}, T = {args.iters}, {RUNS} vmapped runs, float64, "
+             f"{jax.devices()[0].device_kind}, jax {jax.__version__}; compile: median of "
+             f"{args.compile_repeats}, in-memory caches cleared before each; run: median of "
+             f"{args.repeats} alternating calls. `python benchmarks/compile_time.py --option-study "
+             f"--algorithms {' '.join(args.algorithms)} --iters {args.iters} --repeats "
+             f"{args.repeats} --compile-repeats {args.compile_repeats}`\n")
+    if not args.no_write:
+        write_section("compile-options-study", "#### Per-compilation options", body)
+    print(body)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algorithms", nargs="+", default=["EDMO", "DMO", "PSO", "CMA-ES"])
@@ -70,8 +136,15 @@ def main() -> None:
                     help="algorithms also measured on the 29-function bundle")
     ap.add_argument("--iters", type=int, default=500)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--option-study", action="store_true",
+                    help="compile and run time of OPTION_CANDIDATES (see the docstring)")
+    ap.add_argument("--compile-repeats", type=int, default=2)
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
+    if args.option_study:
+        if args.algorithms == ap.get_default("algorithms"):
+            args.algorithms = ["EDMO", "DMO"]
+        return main_option_study(args)
     f5 = problems.make("cec2017", 5, D)
     fns = [p.function for p in problems.suite("cec2017", D)]
     bundled = sweep.bundle([problems.make("cec2017", f, D) for f in fns])

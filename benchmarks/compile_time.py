@@ -99,7 +99,7 @@ def option_study(label: str, problem, iters: int, repeats: int, compile_repeats:
     ref = outs["sweep options"]
     runs = alternating([lambda e=e: e(kd, problem) for e in exes.values()], repeats)
     rows = []
-    for (name, exe), run in zip(exes.items(), runs):
+    for name, run in zip(exes, runs):
         same = jax.tree.all(jax.tree.map(lambda a, b: np.array_equal(a, b, equal_nan=True),
                                          ref, outs[name]))
         rows.append([label, name, statistics.median(compiles[name]), run, same])

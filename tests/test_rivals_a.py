@@ -66,7 +66,7 @@ CONVERGENCE = [
 
 
 @pytest.mark.parametrize("module, options, sphere_tol, ras_ratio", CONVERGENCE,
-                         ids=["jso", "ipo", "gwca", "oma-reference", "msma"])
+                         ids=["jso", "ipo", "gwca", "oma-reference", "msma"], scope="module")
 def test_converges_on_shifted_sphere_and_rastrigin(module, options, sphere_tol, ras_ratio):
     config = module.Config(pop_size=30, max_iters=200, **options)
     for problem, tol in ((SPHERE, None), (RASTRIGIN, ras_ratio)):
@@ -109,7 +109,7 @@ def _tiny_config(module, options):
     return module.Config(pop_size=TINY_N, max_iters=100, max_evals=TINY_BUDGET, **options)
 
 
-@pytest.mark.parametrize("module, options", BOUNDED, ids=BOUNDED_IDS)
+@pytest.mark.parametrize("module, options", BOUNDED, ids=BOUNDED_IDS, scope="module")
 def test_in_box_exact_budget_and_phases(module, options):
     """Every evaluated point lies in a tiny asymmetric box (the objective is NaN
     outside it); the run stops exactly at max_evals; the phases sum to the total."""
@@ -135,7 +135,7 @@ def test_in_box_exact_budget_and_phases(module, options):
 
 
 @pytest.mark.parametrize("module, options", [BOUNDED[2], BOUNDED[4]],
-                         ids=["gwca-reference", "msma-reference"])
+                         ids=["gwca-reference", "msma-reference"], scope="module")
 def test_reference_modes_vmap_equals_single_runs(module, options):
     """The sequential GWCA and MSMA's reference evaluations, batched and one by one
     (the defaults: test_baselines.py)."""
@@ -151,7 +151,7 @@ def test_reference_modes_vmap_equals_single_runs(module, options):
                                   batch.best_fitness)
 
 
-@pytest.mark.parametrize("module, per_iter", [(ipo, 1), (gwca, 1), (oma, 2)])
+@pytest.mark.parametrize("module, per_iter", [(ipo, 1), (gwca, 1), (oma, 2)], scope="module")
 def test_fixed_evaluations_per_iteration(module, per_iter):
     """N (IPO, GWCA) or 2N (OMA, one per lens) evaluations an iteration, exactly."""
     n, t = 30, 200  # the convergence tests' setting: their compiled programs

@@ -4,7 +4,9 @@ convergence on shifted sphere and Rastrigin at D = 10.
 
 Every run of one algorithm shares one compiled program: the test problems are
 one objective whose shift, Rastrigin weight and box are data (`params`), and each
-algorithm runs under one evaluation budget, vmapped over three keys.
+algorithm runs under one evaluation budget, vmapped over three keys. The tests of
+"every algorithm" are parametrised with scope="module", so pytest runs them grouped
+by algorithm (also under xdist, which hands out consecutive tests): one compile each.
 """
 
 import importlib
@@ -76,7 +78,7 @@ def _runs(name, problem, **options):
 
 # -- every algorithm --------------------------------------------------------------
 
-@pytest.mark.parametrize("name", list(MODULES))
+@pytest.mark.parametrize("name", list(MODULES), scope="module")  # grouped by name
 def test_converges_on_shifted_sphere_and_rastrigin(name):
     for problem, limit in zip((SPHERE, RASTRIGIN), THRESHOLDS[name]):
         _, res = _runs(name, problem)
@@ -86,7 +88,7 @@ def test_converges_on_shifted_sphere_and_rastrigin(name):
         assert int(np.sum(res.n_nonfinite)) == 0
 
 
-@pytest.mark.parametrize("name", list(MODULES))
+@pytest.mark.parametrize("name", list(MODULES), scope="module")  # grouped by name
 def test_every_evaluated_point_in_a_tiny_asymmetric_box(name):
     _, res = _runs(name, BOX)
     assert int(np.sum(res.n_nonfinite)) == 0  # the objective is NaN outside the box
@@ -95,7 +97,7 @@ def test_every_evaluated_point_in_a_tiny_asymmetric_box(name):
     assert np.all(np.isfinite(np.asarray(res.best_fitness)))
 
 
-@pytest.mark.parametrize("name", list(MODULES))
+@pytest.mark.parametrize("name", list(MODULES), scope="module")  # grouped by name
 def test_budget_exact_and_counted_by_phase(name):
     m = MODULES[name]
     config, res = _runs(name, SPHERE)
@@ -128,7 +130,7 @@ def test_budget_exact_and_counted_by_phase(name):
         assert np.all(by_phase[:, smo.PHASES.index("separating")] == expected)
 
 
-@pytest.mark.parametrize("name", list(MODULES))
+@pytest.mark.parametrize("name", list(MODULES), scope="module")  # grouped by name
 def test_deterministic_and_keys_matter(name):
     _, a = _runs(name, RASTRIGIN)
     _, b = _runs(name, RASTRIGIN)

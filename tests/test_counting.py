@@ -1,36 +1,24 @@
-"""Non-finite counts, for every registered algorithm: never more than the
-evaluations, 0 for a finite objective (under an evaluation budget, where masked
-stencils once gave phantom counts), and every evaluation of an all-NaN objective,
-gradient passes included."""
+"""EDMO's non-finite counts in the two settings of their issues: 0 for a finite
+objective under an evaluation budget (where masked stencils once gave phantom
+counts), and every evaluation of an all-NaN objective with the autodiff gradient.
+
+The same two checks for every registered algorithm run on test_trace_warmstart.py's
+one compiled program per algorithm (`test_nonfinite_count_is_exact` there)."""
 
 import jax
 import jax.numpy as jnp
-import pytest
 
 import problems
-from reference_runs import small_pop
-from edmo_jax import algorithms, edmo
+from edmo_jax import edmo
 
 
 def _sphere_or_nan(params, x):
-    # one static objective for both cases: each algorithm compiles once
     return jnp.where(params["nan"], jnp.nan, jnp.sum((x - 0.3) ** 2))
 
 
 def _problem(nan: bool):
     return problems.Problem(_sphere_or_nan, {"nan": jnp.asarray(nan)}, -jnp.ones(3),
                             jnp.ones(3), name="sphere-or-nan")
-
-
-@pytest.mark.parametrize("name", sorted(algorithms.available()))
-def test_nonfinite_count_is_exact(name):
-    algo = algorithms.get(name)
-    run = jax.jit(algo.run)
-    cfg = algo.config(pop_size=small_pop(name, 10), max_iters=1, max_evals=500)
-    finite = run(jax.random.key(0), _problem(False), cfg)
-    assert int(finite.n_nonfinite) == 0 and int(finite.n_evals) > 0
-    nan = run(jax.random.key(0), _problem(True), cfg)
-    assert int(nan.n_nonfinite) == int(nan.n_evals) > 0  # every value was NaN
 
 
 def test_edmo_phantom_count_of_the_issue():

@@ -1,8 +1,13 @@
-"""`run_traced` (the per-iteration Info) and warm starts (`population=`), for every
-registered algorithm: one compiled program per algorithm runs two paired keys from
-a given population and from a random start, on a shifted sphere."""
+"""`run_traced` (the per-iteration Info), warm starts (`population=`) and exact
+non-finite counts, for every registered algorithm: one compiled program per
+algorithm runs two paired keys from a given population and from a random start on
+a shifted sphere, and from a random start on the same objective made all-NaN.
 
-import functools
+The per-algorithm tests take the module-scoped fixture `runs`, so pytest runs them
+grouped by algorithm (also under xdist, which hands out consecutive tests) and each
+program is compiled once."""
+
+from typing import NamedTuple
 
 import chex
 import jax
@@ -17,12 +22,22 @@ from edmo_jax.baselines import cmaes, de, pso
 
 D = 3
 SHIFT = np.array([1.5, -2.0, 0.5])
-SPHERE = problems.from_function(lambda x: jnp.sum((x - SHIFT) ** 2), -5.0 * np.ones(D),
-                                5.0 * np.ones(D), name="shifted sphere", optimum=0.0)
 ALGORITHMS = algorithms.available()
 KEYS = jax.random.split(jax.random.key(7), 2)
 
 
+def _sphere_or_nan(params, x):
+    # one static objective for the sphere and its all-NaN twin: one program for both
+    return jnp.where(params["nan"], jnp.nan, jnp.sum((x - SHIFT) ** 2))
+
+
+def sphere(nan=False):
+    """The shifted sphere on [-5, 5]^3, or (nan=True) the objective that is NaN everywhere."""
+    return problems.Problem(_sphere_or_nan, {"nan": jnp.asarray(nan)}, -5.0 * np.ones(D),
+                            5.0 * np.ones(D), name="shifted sphere", dim=D, optimum=0.0)
+
+
+SPHERE = sphere()
 BUDGET = 100  # evaluations: every run spends exactly this many
 
 
@@ -41,26 +56,47 @@ def good_populations(config) -> np.ndarray:
     return np.asarray(SHIFT + 0.01 * noise)
 
 
-@functools.lru_cache(maxsize=None)
-def paired_runs(name):
-    """(warm Result, warm Info, random Result, random Info) of both keys, one program."""
+class Runs(NamedTuple):
+    """One algorithm's runs of both keys (leading axis): Results and Infos."""
+    name: str
+    warm: object  # from good_populations, on the sphere
+    warm_info: object
+    rand: object  # from a random start, on the sphere
+    rand_info: object
+    nan: object  # from a random start, on the all-NaN objective
+
+
+def paired_runs(name) -> Runs:
+    """Every run of `name` in one program. The random starts on the sphere and on
+    the all-NaN objective are one trace, vmapped over (key, NaN flag) pairs: one
+    batch axis (a second, nested vmap made XLA's compile of L-SHADE's program take
+    minutes)."""
     algo = ALGORITHMS[name]
     config = tiny_config(algo)
 
-    def both(key, population):
-        return (algo.mod.run_traced(key, SPHERE, config, population),
-                algo.mod.run_traced(key, SPHERE, config))
+    def program(keys, populations, nan):
+        warm = jax.vmap(lambda k, p: algo.mod.run_traced(k, SPHERE, config, p))(keys, populations)
+        rand = jax.vmap(lambda k, f: algo.mod.run_traced(k, sphere(f), config))(
+            jnp.concatenate([keys, keys]), nan)
+        return warm, rand
 
-    (warm, warm_info), (rand, rand_info) = jax.jit(jax.vmap(both))(KEYS, good_populations(config))
-    return warm, warm_info, rand, rand_info
+    nan = np.repeat([False, True], len(KEYS))
+    (warm, warm_info), (rand, rand_info) = jax.jit(program)(KEYS, good_populations(config), nan)
+    finite, all_nan = (jax.tree.map(lambda a, s=s: a[s], rand)
+                       for s in (slice(0, len(KEYS)), slice(len(KEYS), None)))
+    return Runs(name, warm, warm_info, finite, jax.tree.map(lambda a: a[:len(KEYS)], rand_info),
+                all_nan)
 
 
-@pytest.mark.parametrize("name", sorted(ALGORITHMS))
-def test_trace_is_stacked_per_iteration_and_agrees_with_the_result(name):
-    algo = ALGORITHMS[name]
+@pytest.fixture(scope="module", params=sorted(ALGORITHMS))
+def runs(request) -> Runs:
+    return paired_runs(request.param)
+
+
+def test_trace_is_stacked_per_iteration_and_agrees_with_the_result(runs):
+    algo = ALGORITHMS[runs.name]
     n_iters = algo.mod.n_iterations(SPHERE, tiny_config(algo))
-    warm, warm_info, rand, rand_info = paired_runs(name)
-    for result, info in ((warm, warm_info), (rand, rand_info)):
+    for result, info in ((runs.warm, runs.warm_info), (runs.rand, runs.rand_info)):
         assert type(info) is algo.mod.Info
         chex.assert_tree_shape_prefix(info, (len(KEYS), n_iters))
         chex.assert_trees_all_equal(info.n_evals, result.evals)  # per iteration
@@ -69,11 +105,10 @@ def test_trace_is_stacked_per_iteration_and_agrees_with_the_result(name):
         chex.assert_trees_all_equal(info.best_fitness[:, -1], result.best_fitness)
 
 
-@pytest.mark.parametrize("name", sorted(ALGORITHMS))
-def test_warm_start_evaluates_exactly_the_given_points(name):
-    algo = ALGORITHMS[name]
+def test_warm_start_evaluates_exactly_the_given_points(runs):
+    algo = ALGORITHMS[runs.name]
     config = tiny_config(algo)
-    warm, _, rand, _ = paired_runs(name)
+    warm, rand = runs.warm, runs.rand
     pops = good_populations(config)
     init = list(algo.phases).index("init")
     np.testing.assert_array_equal(warm.evals_by_phase[:, init], population_size(config))
@@ -81,12 +116,23 @@ def test_warm_start_evaluates_exactly_the_given_points(name):
     np.testing.assert_array_equal(rand.evals_by_phase[:, init], warm.evals_by_phase[:, init])
 
 
-@pytest.mark.parametrize("name", sorted(ALGORITHMS))
-def test_warm_start_beats_a_random_start_at_equal_budget(name):
-    warm, _, rand, _ = paired_runs(name)
+def test_warm_start_beats_a_random_start_at_equal_budget(runs):
+    warm, rand = runs.warm, runs.rand
     np.testing.assert_array_equal(warm.n_evals, BUDGET)  # equal evaluations
     np.testing.assert_array_equal(rand.n_evals, BUDGET)
     assert np.all(warm.best_fitness < rand.best_fitness), (warm.best_fitness, rand.best_fitness)
+
+
+def test_nonfinite_count_is_exact(runs):
+    """Under an evaluation budget (where masked stencils once gave phantom counts):
+    0 for the finite sphere, every evaluation for the all-NaN objective, gradient
+    passes included. (Moved here from test_counting.py, which ran `run` at N = 10
+    and 500 evaluations in a program of its own; the counts are kept by the same
+    Tracker whatever the budget, and `run_traced` is `run` with the trace kept.)"""
+    finite, nan = runs.rand, runs.nan
+    assert np.all(np.asarray(finite.n_nonfinite) == 0) and np.all(np.asarray(finite.n_evals) > 0)
+    assert np.all(np.asarray(nan.n_nonfinite) == np.asarray(nan.n_evals))  # every value NaN
+    assert np.all(np.asarray(nan.n_evals) > 0)
 
 
 @pytest.mark.parametrize("module, config", [

@@ -26,7 +26,7 @@ maps each equation to code and records each reading the paper leaves open.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple, Optional, Tuple
+from typing import NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -470,19 +470,4 @@ def n_iterations(problem, config: Config) -> int:
                                evals_per_iteration(config, problem.dim))
 
 
-def run(key: jax.Array, problem, config: Config = Config(),
-        population: Optional[jax.Array] = None) -> Result:
-    """A whole run: `init` and `lax.scan` over `step`. Pure; jit and vmap it.
-    `population`: a warm start of `config.n_foragers` points (see `init`)."""
-    validate(problem, config)
-    return loop.run_scan(init, step, key, problem, config, n_iterations(problem, config),
-                         population)
-
-
-def run_traced(key: jax.Array, problem, config: Config = Config(),
-               population: Optional[jax.Array] = None) -> Tuple[Result, Info]:
-    """`run`, and every step's `Info` stacked along a leading iterations axis
-    (tunnelling, exchanges, OLOBL successes... per iteration). Jit and vmap it as `run`."""
-    validate(problem, config)
-    return loop.run_scan(init, step, key, problem, config, n_iterations(problem, config),
-                         population, trace=True)
+run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)

@@ -24,7 +24,7 @@ evaluations and every iteration `2 pop_size`. Only for differentiable problems
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, NamedTuple, Optional, Tuple
+from typing import Any, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -153,18 +153,4 @@ def validate(problem, config: Config) -> None:
                          f"{problem.name} is not")
 
 
-def run(key: jax.Array, problem, config: Config = Config(),
-        population: Optional[jax.Array] = None) -> Result:
-    """A whole run: `init` and `lax.scan` over `step`. Pure; jit and vmap it.
-    `population`: a warm start of `config.pop_size` points (see `init`)."""
-    validate(problem, config)
-    return loop.run_scan(init, step, key, problem, config, n_iterations(problem, config),
-                         population)
-
-
-def run_traced(key: jax.Array, problem, config: Config = Config(),
-               population: Optional[jax.Array] = None) -> Tuple[Result, Info]:
-    """`run`, and every step's `Info` stacked along a leading iterations axis."""
-    validate(problem, config)
-    return loop.run_scan(init, step, key, problem, config, n_iterations(problem, config),
-                         population, trace=True)
+run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)

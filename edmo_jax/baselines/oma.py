@@ -39,7 +39,7 @@ are read at the phase's start).
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple, Optional, Tuple
+from typing import NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -181,18 +181,10 @@ def n_iterations(problem, config: Config) -> int:
     return loop.n_iterations(config, config.pop_size, 2 * config.pop_size)
 
 
-def run(key: jax.Array, problem, config: Config = Config(),
-        population: Optional[jax.Array] = None) -> Result:
-    """A whole run: `init` and `lax.scan` over `step`. Pure; jit and vmap it.
-    `population`: a warm start of `config.pop_size` points (see `init`)."""
+
+def validate(problem, config: Config) -> None:
+    """Host-side checks of a (problem, config) pair, before anything is traced."""
     configs.validate(problem, config, Config, config.pop_size)
-    return loop.run_scan(init, step, key, problem, config, n_iterations(problem, config),
-                         population)
 
 
-def run_traced(key: jax.Array, problem, config: Config = Config(),
-               population: Optional[jax.Array] = None) -> Tuple[Result, Info]:
-    """`run`, and every step's `Info` stacked along a leading iterations axis."""
-    configs.validate(problem, config, Config, config.pop_size)
-    return loop.run_scan(init, step, key, problem, config, n_iterations(problem, config),
-                         population, trace=True)
+run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)

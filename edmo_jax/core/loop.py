@@ -76,6 +76,40 @@ def check_key(key) -> None:
                      "for several runs vmap over jax.random.split(key, runs)")
 
 
+def entry_points(init: Callable, step: Callable, n_iterations: Callable,
+                 validate: Callable, default_config, module: str):
+    """The public `run` and `run_traced` of an algorithm module, from its parts:
+
+        run, run_traced = loop.entry_points(init, step, n_iterations, validate,
+                                            Config(), __name__)
+
+    `validate(problem, config)` runs on the host before anything is traced (bad
+    input is a one-line ValueError); `n_iterations(problem, config)` is the scan's
+    length. Both functions are pure: jit and vmap them (`population` is a warm start
+    of the algorithm's own population size, see the module's `init`)."""
+
+    def run(key: jax.Array, problem, config=default_config,
+            population: Optional[jax.Array] = None) -> Result:
+        """A whole run: `init` and `lax.scan` over `step`. Pure; jit and vmap it.
+        `population`: a warm start of the algorithm's own population (see `init`)."""
+        validate(problem, config)
+        return run_scan(init, step, key, problem, config, n_iterations(problem, config),
+                        population)
+
+    def run_traced(key: jax.Array, problem, config=default_config,
+                   population: Optional[jax.Array] = None) -> Tuple[Result, Any]:
+        """`run`, and every step's `Info` stacked along a leading iterations axis.
+        Jit and vmap it as `run`."""
+        validate(problem, config)
+        return run_scan(init, step, key, problem, config, n_iterations(problem, config),
+                        population, trace=True)
+
+    for f in (run, run_traced):
+        f.__module__ = module
+        f.__qualname__ = f.__name__
+    return run, run_traced
+
+
 def run_scan(init: Callable, step: Callable, key: jax.Array, problem, config,
              n_iters: int, population: Optional[jax.Array] = None,
              trace: bool = False) -> Union[Result, Tuple[Result, Any]]:

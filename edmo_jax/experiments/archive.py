@@ -132,16 +132,7 @@ class Archive:
     def has(self, label: str, function: int, dim: int) -> bool:
         return Cell(label, self.suite, function, dim).id in self._row
 
-    def missing(self, dim: Optional[int] = None) -> List[Tuple[Cell, str, str]]:
-        out = []
-        for f, d in self.problems:
-            if dim is not None and d != dim:
-                continue
-            for a in self.labels:
-                state, why = self.status(a, f, d)
-                if state != "done":
-                    out.append((Cell(a, self.suite, f, d), state, why))
-        return out
+    missing = experiment.Results.missing  # over this archive's own `status`
 
     def complete(self, dim: int) -> Tuple[Tuple[str, ...], Tuple[int, ...]]:
         fns = tuple(f for f in self.functions if all(self.has(a, f, dim) for a in self.labels))

@@ -82,13 +82,7 @@ class Archive:
         self.manifest = meta["manifest"]
         spec = self.spec = self.manifest["spec"]
         self.suite = spec["suite"]
-        self.functions = tuple(spec["functions"])
-        if "problem_dims" in spec:  # a suite with a fixed dimension per function
-            self.problems = tuple((int(f), int(d)) for f, d in spec["problem_dims"])
-            self.dims = tuple(sorted({d for _, d in self.problems}))
-        else:
-            self.dims = tuple(spec["dims"])
-            self.problems = tuple((f, d) for d in self.dims for f in self.functions)
+        self.functions, self.dims, self.problems = experiment.spec_problems(spec)
         self.problem_options = experiment._frozen_options(spec.get("problem_options", {}))
         self.labels = tuple(a["label"] for a in spec["algorithms"])
         self.runs = spec["runs"]

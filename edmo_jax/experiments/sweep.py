@@ -1124,6 +1124,16 @@ def _config_json(cfg) -> dict:
 
 
 # -------------------------------------------------------------------------- results
+def spec_problems(spec: dict) -> Tuple[tuple, tuple, Tuple[Tuple[int, int], ...]]:
+    """(functions, dims, (function, dim) problems) of a saved spec (`Sweep.spec`)."""
+    functions = tuple(spec["functions"])
+    if "problem_dims" in spec:  # a fixed dimension per function, or per-dimension defaults
+        problems = tuple((int(f), int(d)) for f, d in spec["problem_dims"])
+        return functions, tuple(sorted({d for _, d in problems})), problems
+    dims = tuple(spec["dims"])
+    return functions, dims, tuple((f, d) for d in dims for f in functions)
+
+
 class Results:
     """The cells of a results directory, for statistics, tables and plots.
 
@@ -1136,13 +1146,7 @@ class Results:
         spec = self.store.spec
         self.spec = spec
         self.suite = spec["suite"]
-        self.functions = tuple(spec["functions"])
-        if "problem_dims" in spec:  # a suite with a fixed dimension per function
-            self.problems = tuple((int(f), int(d)) for f, d in spec["problem_dims"])
-            self.dims = tuple(sorted({d for _, d in self.problems}))
-        else:
-            self.dims = tuple(spec["dims"])
-            self.problems = tuple((f, d) for d in self.dims for f in self.functions)
+        self.functions, self.dims, self.problems = spec_problems(spec)
         self.problem_options = _frozen_options(spec.get("problem_options", {}))
         self.labels = tuple(a["label"] for a in spec["algorithms"])
         self.runs = spec["runs"]

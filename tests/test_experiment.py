@@ -85,6 +85,16 @@ def test_cells_are_paired_and_complete(uninterrupted):
     assert sum(c["compile_s"] > 0 for c in man["cells"].values()) <= 2  # one per algorithm
 
 
+def test_code_state_is_the_loaded_codes_not_the_checkouts(monkeypatch):
+    # A commit made while a sweep runs must not relabel the cells the old code computes.
+    from edmo_jax.experiments import sweep as sw
+    loaded = sw.versions()
+    monkeypatch.setattr(sw, "_git", lambda *a: "f" * 40 + "\n")
+    assert sw.versions() == loaded and sw.git_state(sw.versions()) == sw.git_state(loaded)
+    sw.versions()["git_commit"] = "changed by a caller"
+    assert sw.versions() == loaded
+
+
 def test_killed_sweep_resumes_to_identical_results(uninterrupted, tmp_path):
     root = str(tmp_path / "resumed")
     seen = []

@@ -67,6 +67,7 @@ compile every problem apart (`share_compiled=False`).
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import datetime
 import functools
@@ -481,7 +482,15 @@ def _git(*args: str) -> Optional[str]:
 def versions() -> dict:
     """Python, platform and package versions, and the code's git state:
     `git_commit` (None outside a checkout) and `git_dirty`, the changed paths under
-    edmo_jax/ and problems/ (the code that makes the numbers)."""
+    edmo_jax/ and problems/ (the code that makes the numbers).
+
+    Read once per process, when this module is imported (`_LOADED`): a commit made
+    while a long sweep runs changes the checkout, not the code the process loaded,
+    so every cell it writes records the code that computed it."""
+    return copy.deepcopy(_LOADED)
+
+
+def _read_versions() -> dict:
     import importlib.metadata as md
     out = {"python": platform.python_version(), "platform": platform.platform()}
     for pkg in ("edmo-jax", "jax", "jaxlib", "numpy", "scipy", "matplotlib"):
@@ -496,6 +505,9 @@ def versions() -> dict:
     out["git_dirty"] = None if status is None else sorted(
         {line[3:].strip() for line in status.splitlines() if line.strip()})
     return out
+
+
+_LOADED = _read_versions()
 
 
 def git_state(record: dict) -> str:

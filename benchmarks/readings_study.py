@@ -32,11 +32,12 @@ import time
 import numpy as np
 
 from edmo_jax import cli
-from edmo_jax.experiments import archive, report, sweep as ex
+from edmo_jax.experiments import archive, report, stats, sweep as ex
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results" / "readings"
 REFERENCE = "EDMO-v0.1"
+DEFAULTS = "EDMO"  # the defaults chosen in issue 14; each single-reading variant changes one
 
 # label -> algorithm spec; each variant of EDMO changes one reading of the
 # defaults (docs/algorithm.md, "The choice"), plus the combinations that matter:
@@ -71,6 +72,25 @@ def _options(label: str) -> str:
     return f"{spec.algorithm}" + (f" [{opts}]" if opts else "")
 
 
+def _against(res, ref: str, label: str, fns, dim: int) -> str:
+    """+/=/- of `ref` against `label` over `fns` (paired Wilcoxon on the errors)."""
+    if label == ref:
+        return "—"
+    return stats.tally([stats.compare(res.errors(ref, f, dim), res.errors(label, f, dim),
+                                      paired=True).sign for f in fns])
+
+
+def _codes(res, labels, fns, dim: int) -> str:
+    """The commits that computed the cells (each cell's `code`), with their labels."""
+    by_code: dict = {}
+    for a in labels:
+        for c in sorted({res.cell(a, f, dim)[1].get("code", "unknown") for f in fns}):
+            by_code.setdefault(c, []).append(a)
+    if len(by_code) == 1:
+        return next(iter(by_code))
+    return "; ".join(f"{c} ({', '.join(v)})" for c, v in by_code.items())
+
+
 def write_report(res, dim: int, out: pathlib.Path, wall_s: float, command: str) -> str:
     s = report.summaries(res, dim)
     labels, fns, ref = s["labels"], s["functions"], s["reference"]
@@ -79,18 +99,20 @@ def write_report(res, dim: int, out: pathlib.Path, wall_s: float, command: str) 
     lines = [f"# EDMO's readings: CEC2017, D = {dim}, {budget.describe()}", "",
              f"Command: `{command}` (sweep: {len(labels)} variants x {len(fns)} functions x "
              f"{res.runs} paired runs, seed 0; wall time {wall_s / 60:.1f} min on this "
-             f"machine, compilation included). Commit: "
-             f"{res.manifest['versions'].get('git_commit')}.", "",
+             f"machine, compilation included; cells already in the store are not "
+             f"recomputed). Code of the cells: {_codes(res, labels, fns, dim)}.", "",
              f"Errors f - f*. Verdicts: Wilcoxon signed-rank test of the reference "
              f"{ref} against each variant on paired runs, alpha = 0.05, counted +/=/- "
              f"over the {len(fns)} functions (\"+\": {ref} significantly lower error, "
              "\"-\": the variant significantly lower). Friedman ranks over the mean "
              "errors of all variants (1 = best). Evaluations: mean per run, over the "
-             "functions; BDFSS share: finite-difference evaluations / all.", "",
+             "functions; BDFSS share: finite-difference evaluations / all. "
+             f"+/=/- vs {DEFAULTS}: the same test of {DEFAULTS} (the defaults) against "
+             f"each variant (\"+\": {DEFAULTS} significantly lower error).", "",
              f"Friedman test p = {fr.p_value:.3g}." if fr.p_value is not None else "", "",
-             "| Variant | Readings | +/=/- vs " + ref + " | Friedman mean rank | Overall | "
-             "Evaluations / run | BDFSS share |",
-             "|---|---|---:|---:|---:|---:|---:|"]
+             "| Variant | Readings | +/=/- vs " + ref + " | +/=/- vs " + DEFAULTS +
+             " | Friedman mean rank | Overall | Evaluations / run | BDFSS share |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
     for i, a in enumerate(labels):
         metas = [res.cell(a, f, dim)[1] for f in fns]
         evals = np.mean([m["n_evals"]["mean"] for m in metas])
@@ -98,6 +120,7 @@ def write_report(res, dim: int, out: pathlib.Path, wall_s: float, command: str) 
         total = sum(sum(m["evals_by_phase"].values()) for m in metas)
         bdfss = sum(m["evals_by_phase"].get("bdfss", 0) for m in metas)
         lines.append(f"| {a} | {_options(a)} | {s['tally'].get(a, '—')} | "
+                     f"{_against(res, DEFAULTS, a, fns, dim) if DEFAULTS in labels else '—'} | "
                      f"{fr.mean_ranks[i]:.2f} | {int(fr.overall[i])} | {evals:,.0f} | "
                      f"{bdfss / total:.1%} |")
         assert "bdfss" in phases

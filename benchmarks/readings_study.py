@@ -151,6 +151,10 @@ def main(argv=None):
     ap.add_argument("--functions", nargs="+", type=int, default=None,
                     help="a subset of CEC2017 functions (default all 29)")
     ap.add_argument("--store", default=os.path.join("/tmp", "edmo-readings"))
+    ap.add_argument("--shared", action="store_true",
+                    help="one of several worker processes on --store (sweep.run's shared "
+                         "mode: each cell claimed first); the worker that completes a part "
+                         "writes its report")
     ap.add_argument("--out", default=str(OUT))
     ap.add_argument("--from-archive", nargs="+", default=None, metavar="PART",
                     help="rebuild each part's report from its archive.npz alone (a file, or "
@@ -171,8 +175,10 @@ def main(argv=None):
             sweep = study(budget, dim, labels, args.runs, args.functions)
             store = os.path.join(args.store, f"{budget}-d{dim}")
             t0 = time.perf_counter()
-            ex.run(sweep, store)
+            done = ex.run(sweep, store, shared=args.shared)
             wall = time.perf_counter() - t0
+            if args.shared and not done.completed_here:
+                continue  # another worker completed this part and writes its report
             command = ("python benchmarks/readings_study.py --budget " + budget +
                        f" --dims {dim}" + ("" if labels == list(VARIANTS) else
                                            " --variants " + " ".join(labels)) +

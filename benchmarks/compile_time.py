@@ -1,7 +1,7 @@
 """Where compilation goes: the sweep engine's cell program at D = 30.
 
 For each algorithm, the program a sweep cell compiles (`jax.jit(jax.vmap(run))`
-over 30 runs, `edmo_jax.experiments.sweep._cell_program`) on CEC2017 F5 alone, and
+over 30 runs, `edmo_jax.experiments.programs.cell_program`) on CEC2017 F5 alone, and
 for EDMO and DMO also on the bundle of the 29 CEC2017 functions (what a sweep with
 `share_compiled=True` compiles: the objective is a `lax.switch` of 29 branches at
 every evaluation site). Reported per program: lowering time
@@ -38,7 +38,7 @@ jax.config.update("jax_enable_x64", True)
 
 import problems  # noqa: E402
 from edmo_jax import algorithms  # noqa: E402
-from edmo_jax.experiments import distributed, sweep  # noqa: E402
+from edmo_jax.experiments import distributed, programs, sweep  # noqa: E402
 from doc_sections import write_section  # noqa: E402  (benchmarks/)
 from timing import alternating  # noqa: E402
 
@@ -55,7 +55,7 @@ def hlo_size(text: str) -> tuple:
 def measure(label: str, problem, iters: int, repeats: int) -> list:
     algo = algorithms.get(label)
     cfg = algo.config(pop_size=POP, max_iters=iters)
-    program = sweep._cell_program(algo, cfg)
+    program = programs.cell_program(algo, cfg)
     kd = sweep.run_keys(0, "cec2017", 5, D, RUNS)
     t0 = time.perf_counter()
     lowered = jax.jit(program).lower(kd, problem)
@@ -83,7 +83,7 @@ OPTION_CANDIDATES = {
 def option_study(label: str, problem, iters: int, repeats: int, compile_repeats: int) -> list:
     algo = algorithms.get(label)
     cfg = algo.config(pop_size=POP, max_iters=iters)
-    program = sweep._cell_program(algo, cfg)
+    program = programs.cell_program(algo, cfg)
     kd = sweep.run_keys(0, "cec2017", 5, D, RUNS)
     base = distributed.CPU_COMPILER_OPTIONS
     compiles = {name: [] for name in OPTION_CANDIDATES}

@@ -18,7 +18,7 @@ jax.config.update("jax_enable_x64", True)
 
 import problems  # noqa: E402
 from edmo_jax import algorithms
-from edmo_jax.experiments import distributed, sweep as experiment  # noqa: E402
+from edmo_jax.experiments import distributed, programs, sweep as experiment  # noqa: E402
 
 
 def main():
@@ -41,7 +41,7 @@ def main():
         pad = distributed.padded(a.runs, mesh)
         kd = experiment.run_keys(0, a.suite, a.function, a.dim, pad)
         t = time.perf_counter()
-        exe = experiment._compile(algo, cfg, mesh, kd, problem)
+        exe = programs.compile_cell(algo, cfg, mesh, kd, problem)
         comp = time.perf_counter() - t
         ts = []
         for _ in range(a.reps):

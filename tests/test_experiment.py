@@ -8,18 +8,9 @@ import numpy as np
 import pytest
 
 from edmo_jax.experiments import sweep as ex
-from test_experiment_helpers import tiny_sweep
+from test_experiment_helpers import cell_arrays as _arrays, tiny_sweep
 
 ALGOS = ("PSO", "P2=PSO[c1=1.5,w_max=0.8]")
-
-
-def _arrays(root):
-    out = {}
-    for name in sorted(os.listdir(os.path.join(root, "cells"))):
-        if name.endswith(".npz"):
-            with np.load(os.path.join(root, "cells", name)) as z:
-                out[name] = {k: z[k] for k in z.files}
-    return out
 
 
 def _assert_same(a, b):

@@ -35,6 +35,16 @@ def build(function, dim):
 problems.register("tiny", build, (1, 2, 3), (2, 3, 4))
 
 
+def cell_arrays(root):
+    """{npz file name: {array name: array}} of every cell of a results directory."""
+    out = {}
+    for name in sorted(os.listdir(os.path.join(root, "cells"))):
+        if name.endswith(".npz"):
+            with np.load(os.path.join(root, "cells", name)) as z:
+                out[name] = {k: z[k] for k in z.files}
+    return out
+
+
 def tiny_sweep(**kw):
     base = dict(suite="tiny", algorithms=("PSO",), dims=(3,), runs=3,
                 budget=ex.Budget(pop_size=6, max_iters=4), seed=7)

@@ -22,6 +22,7 @@ from edmo_jax import algorithms, cli
 from edmo_jax.experiments import archive, sweep as ex
 from edmo_jax.studies import engineering, uav
 from test_archive import rebuild, report_files
+from test_experiment_helpers import cell_arrays as _arrays
 
 ALGOS = ("PSO", "P2=PSO[c1=1.5]")
 BUDGET = ex.Budget(pop_size=6, max_iters=4)
@@ -45,15 +46,6 @@ SWEEPS = {"engineering": eng_sweep, "uav": uav_sweep}
 
 class Stop(Exception):
     pass
-
-
-def _arrays(root):
-    out = {}
-    for name in sorted(os.listdir(os.path.join(root, "cells"))):
-        if name.endswith(".npz"):
-            with np.load(os.path.join(root, "cells", name)) as z:
-                out[name] = {k: z[k] for k in z.files}
-    return out
 
 
 @pytest.fixture(scope="module", params=sorted(SWEEPS))

@@ -91,13 +91,14 @@ import problems as problems_pkg
 from edmo_jax import algorithms as algorithms_mod
 from edmo_jax.core import configs as config_types
 from edmo_jax.experiments import claims, distributed
+from edmo_jax.experiments.programs import (ARRAYS, Programs, cell_program, compile_cache,
+                                           compile_cell, leaf_signature)
+from edmo_jax.experiments.programs import COMPILE_CACHE_ENV, DEFAULT_COMPILE_CACHE  # noqa: F401
 
 FORMAT = 1
 MANIFEST = "manifest.json"
 CELLS = "cells"
 DAMAGED = "damaged"  # cells/damaged/: cells that failed verification, set aside
-ARRAYS = ("best_fitness", "best_position", "curve", "evals", "n_evals", "evals_by_phase",
-          "initial_best", "n_nonfinite")
 
 
 class SpecMismatch(ValueError):
@@ -838,80 +839,6 @@ class Progress:
         self.stream.flush()
 
 
-def _cell_program(algo, config):
-    """jit(vmap(algo.run)) over key data, the problem and config fixed per program."""
-    batched = jax.vmap(algo.run, in_axes=(0, None, None))
-
-    def program(key_data, problem):
-        res = batched(jax.random.wrap_key_data(key_data), problem, config)
-        return {name: getattr(res, name) for name in ARRAYS}
-
-    return program
-
-
-def _leaf_signature(tree) -> tuple:
-    leaves, treedef = jax.tree_util.tree_flatten(tree)
-    return treedef, tuple((np.shape(x), str(np.asarray(x).dtype) if not hasattr(x, "dtype")
-                           else str(x.dtype)) for x in leaves)
-
-
-_PROGRAMS: Dict[tuple, Any] = {}  # compiled programs of this process, reused across sweeps
-
-
-def _compile(algo, cfg, mesh, kd, prob):
-    """The compiled cell program (kept per process: a resumed or repeated sweep in
-    the same process does not compile again; across processes JAX's persistent
-    compilation cache, which `run` turns on, does the same)."""
-    try:
-        key = (algo.module, algo.options, cfg, tuple(d.id for d in mesh.devices.flat), kd.shape,
-               _leaf_signature(prob))
-        hash(key)
-    except TypeError:
-        key = None
-    if key is not None and key in _PROGRAMS:
-        return _PROGRAMS[key]
-    exe = distributed.Blocks(_cell_program(algo, cfg), mesh, kd, prob)
-    if key is not None:
-        if len(_PROGRAMS) >= 64:
-            _PROGRAMS.pop(next(iter(_PROGRAMS)))
-        _PROGRAMS[key] = exe
-    return exe
-
-
-COMPILE_CACHE_ENV = "EDMO_COMPILE_CACHE"  # "0"/"off": no cache; a path: its directory
-DEFAULT_COMPILE_CACHE = os.path.join(os.path.expanduser("~"), ".cache", "edmo-jax")
-
-
-@contextlib.contextmanager
-def compile_cache(setting=None):
-    """JAX's persistent compilation cache while a sweep runs, so that a second
-    process (a resumed sweep, a notebook restarted, another worker) loads the
-    programs instead of compiling them again (about 5 s each for EDMO at D = 30).
-
-    `setting`: None (default: `$EDMO_COMPILE_CACHE`, else ~/.cache/edmo-jax),
-    False or "0"/"off" (no cache), or a directory. A cache the user configured
-    (`jax_compilation_cache_dir` set, as the CLI does) is used as it is. Otherwise
-    the directory is set on entry and JAX's configuration is restored on exit:
-    nothing global changes on import or after the sweep."""
-    if setting is None:
-        setting = os.environ.get(COMPILE_CACHE_ENV, "").strip() or None
-    off = setting is False or (isinstance(setting, str) and
-                               setting.lower() in ("0", "off", "false", "no"))
-    if off or jax.config.jax_compilation_cache_dir:
-        yield jax.config.jax_compilation_cache_dir or None
-        return
-    from jax.experimental.compilation_cache import compilation_cache as jax_cache
-    path = DEFAULT_COMPILE_CACHE if setting in (None, True) else str(setting)
-    os.makedirs(path, exist_ok=True)
-    jax.config.update("jax_compilation_cache_dir", path)
-    jax_cache.reset_cache()  # a cache found unset by an earlier compilation is read again
-    try:
-        yield path
-    finally:
-        jax.config.update("jax_compilation_cache_dir", None)
-        jax_cache.reset_cache()
-
-
 def configs(sweep: Sweep, dim: int) -> Dict[str, Tuple[Any, Any]]:
     """label -> (Algorithm, Config) at `dim`; raises for unknown names or options."""
     out = {}
@@ -933,7 +860,7 @@ def run(sweep: Sweep, out_dir: str, *, n_devices: Optional[int] = None,
         progress: bool = True, callback: Optional[Callable[[Cell, dict], None]] = None,
         stream=None, shared: bool = False,
         claim_timeout_s: float = claims.TIMEOUT_S, cache=None,
-        labels: Optional[Sequence[str]] = None) -> Store:
+        labels: Optional[Sequence[str]] = None, compile_ahead: bool = True) -> Store:
     """Run (or resume) `sweep` into `out_dir`; returns the store.
 
     `labels`: compute only the cells of these algorithm labels in this call (the
@@ -944,6 +871,11 @@ def run(sweep: Sweep, out_dir: str, *, n_devices: Optional[int] = None,
     `cache`: JAX's persistent compilation cache during the sweep (`compile_cache`:
     default on, in `$EDMO_COMPILE_CACHE` or ~/.cache/edmo-jax; False turns it off;
     a cache the user configured is used as it is).
+
+    `compile_ahead` (default True): one background thread compiles the sweep's
+    programs while the cells of those already compiled run, and those cells go
+    first (`programs.Programs`); the results are the same, only the order of the
+    cells' computation changes. Off for shared workers and jax.distributed.
 
     `n_devices`: how many local devices carry the runs axis (default all).
     `callback(cell, meta)` is called after each cell this process writes.
@@ -968,11 +900,11 @@ def run(sweep: Sweep, out_dir: str, *, n_devices: Optional[int] = None,
                          "all processes compute every cell together (use one or the other)")
     with compile_cache(cache):
         return _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
-                    claim_timeout_s, labels)
+                    claim_timeout_s, labels, compile_ahead)
 
 
 def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
-         claim_timeout_s, labels=None) -> Store:
+         claim_timeout_s, labels=None, compile_ahead=True) -> Store:
     if labels is not None:
         unknown = sorted(set(labels) - {a.label for a in sweep.algorithms})
         if unknown:
@@ -1000,23 +932,30 @@ def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
         dtype=np.int32)).astype(bool)
     n_pad = distributed.padded(sweep.runs, mesh)
     bar = Progress(len(cells), int(done.sum()), stream=stream, enabled=progress)
-    compiled: Dict[tuple, Tuple[Any, str]] = {}
+    todo = [c for c, d in zip(cells, done) if not d]
+
+    def signature(cell: Cell) -> tuple:
+        problem = shared_programs[cell.function, cell.dim]
+        return cell.label, cell.dim, mesh.devices.size, leaf_signature(problem)
+
+    def compile_for(cell: Cell):
+        algo, cfg = all_configs[cell.dim][cell.label]
+        return compile_cell(algo, cfg, mesh, run_keys(sweep.seed, cell.suite, cell.function,
+                                                      cell.dim, n_pad),
+                            shared_programs[cell.function, cell.dim])
+
+    # Compiled ahead only where this process alone picks the order of its cells:
+    # not across jax.distributed's processes (they compute each cell together, in
+    # one order), nor among shared workers (each claims cells as it goes).
+    programs = Programs(todo, signature, compile_for,
+                        ahead=compile_ahead and not shared and jax.process_count() == 1)
 
     def compute(cell: Cell) -> Tuple[Dict[str, np.ndarray], dict]:
         original = built[cell.function, cell.dim]
         problem = shared_programs[cell.function, cell.dim]
         algo, cfg = all_configs[cell.dim][cell.label]
         key_data = run_keys(sweep.seed, cell.suite, cell.function, cell.dim, n_pad)
-        sig = (cell.label, cell.dim, mesh.devices.size, _leaf_signature(problem))
-        t0 = time.perf_counter()
-        if sig in compiled:
-            exe, compiled_by = compiled[sig]
-            compile_s = 0.0
-        else:
-            exe = _compile(algo, cfg, mesh, key_data, problem)
-            compile_s = time.perf_counter() - t0
-            compiled_by = cell.id
-            compiled[sig] = (exe, compiled_by)
+        exe, compile_s, compiled_by, waited_s = programs.get(cell)
         t1 = time.perf_counter()
         out = exe(key_data, problem)
         run_s = time.perf_counter() - t1
@@ -1034,7 +973,7 @@ def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
             "evals_by_phase": dict(zip(phases, arrays["evals_by_phase"].sum(0).tolist())),
             "iterations": int(arrays["curve"].shape[1]),
             "compile_s": round(compile_s, 3), "run_s": round(run_s, 3),
-            "compiled_by": compiled_by,
+            "compiled_by": compiled_by, "compile_wait_s": round(waited_s, 3),
             "shared_program": problem is not original,
             "devices": int(mesh.devices.size), "processes": jax.process_count(),
             "device_kind": mesh.devices.flat[0].device_kind,
@@ -1049,17 +988,15 @@ def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
         if callback is not None:
             callback(cell, meta)
 
-    if shared:
-        _work_shared(store, [c for c, d in zip(cells, done) if not d], cells, compute, finish,
-                     claim_timeout_s, stream)
-        return store
-    for cell, is_done in zip(cells, done):
-        if is_done:
-            continue
-        arrays, meta = compute(cell)
-        if distributed.is_main():
-            store.write_cell(cell, arrays, meta)
-        finish(cell, meta)
+    with programs:
+        if shared:
+            _work_shared(store, todo, cells, compute, finish, claim_timeout_s, stream)
+            return store
+        for cell in programs.ready_first(todo):
+            arrays, meta = compute(cell)
+            if distributed.is_main():
+                store.write_cell(cell, arrays, meta)
+            finish(cell, meta)
     return store
 
 
@@ -1123,7 +1060,7 @@ def check(all_configs: Dict[int, Dict[str, Tuple[Any, Any]]],
             jax.eval_shape(p, x)  # e.g. a vector-valued objective
         for label, (algo, cfg) in all_configs[dim].items():
             try:
-                jax.eval_shape(_cell_program(algo, cfg), kd, problems_at[0])
+                jax.eval_shape(cell_program(algo, cfg), kd, problems_at[0])
             except ValueError as e:
                 raise ValueError(f"{label} at D = {dim}: {e}") from None
 

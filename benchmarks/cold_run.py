@@ -30,14 +30,14 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def cold_run(checkout: str, scratch: str, tag: str) -> dict:
+def cold_run(checkout: str, scratch: str, tag: str, extra=()) -> dict:
     out, cache = os.path.join(scratch, f"out-{tag}"), os.path.join(scratch, f"cache-{tag}")
     env = dict(os.environ, PYTHONPATH=checkout, JAX_PLATFORMS="cpu")
     env.pop("EDMO_COMPILE_CACHE", None)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "edmo_jax.cli", "run", "--out", out, "--cache-dir",
-                    cache, "--quiet"], cwd=scratch, env=env, check=True,
+                    cache, "--quiet", *extra], cwd=scratch, env=env, check=True,
                    stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -69,6 +69,8 @@ def main() -> None:
     ap.add_argument("--before", required=True, help="the commit to compare with")
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--run-args", default="", help="more `edmo run` arguments (a smoke test: "
+                    "'--runs 2 --iters 5 --algorithms DMO PSO'); the section is then not written")
     args = ap.parse_args()
     before = git("rev-parse", "--short", args.before)
     here = git("rev-parse", "--short", "HEAD") + ("+" if git("status", "--porcelain",
@@ -81,7 +83,7 @@ def main() -> None:
     try:
         for r in range(args.repeats):
             for name, checkout in ((before, old), (here, ROOT)):
-                res = cold_run(checkout, scratch, f"{name}-{r}")
+                res = cold_run(checkout, scratch, f"{name}-{r}", args.run_args.split())
                 rows[name].append(res)
                 print(f"{name} repeat {r}: wall {res['wall']:.1f} s, compile {res['compile']:.1f} s, "
                       f"run {res['run']:.1f} s, cpu {res['cpu']:.1f} s", flush=True)
@@ -105,7 +107,7 @@ def main() -> None:
         f"{'yes' if identical else 'NO'}. `python benchmarks/cold_run.py --before {args.before} "
         f"--repeats {args.repeats}`\n")
     print(body)
-    if not args.no_write:
+    if not (args.no_write or args.run_args):
         sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
         from doc_sections import write_section
         write_section("cold-run", "#### Cold `edmo run`, measured", body)

@@ -19,7 +19,8 @@ sweep cell is compiled with on CPU), and the run time of 30 runs under each
 options and with each candidate of `OPTION_CANDIDATES` added, in turn, with JAX's
 in-memory caches cleared before each compilation (lowering not timed); reports the
 median compile time, the run time (alternating calls) and whether the outputs are
-bit for bit those of the sweep options.
+bit for bit those of the sweep options, and, for each candidate, whether the small
+programs of `SMALL_CHECK` (the DMO family and PSO at D = 10) are bit for bit too.
 
 Timings on a loaded machine are noisy; compare rows of one run of the script.
 """
@@ -77,7 +78,36 @@ OPTION_CANDIDATES = {
     "+ xla_llvm_disable_expensive_passes": {"xla_llvm_disable_expensive_passes": True},
     "+ xla_cpu_use_fusion_emitters=False": {"xla_cpu_use_fusion_emitters": False},
     "+ xla_backend_optimization_level=1": {"xla_backend_optimization_level": 1},
+    "+ xla_cpu_opt_preset=FAST_COMPILE": {"xla_cpu_opt_preset": "CPU_OPT_PRESET_FAST_COMPILE"},
+    "+ xla_cpu_parallel_codegen_split_count=2": {"xla_cpu_parallel_codegen_split_count": 2},
+    "+ xla_cpu_parallel_codegen_split_count=8": {"xla_cpu_parallel_codegen_split_count": 8},
+    "+ xla_cpu_enable_concurrency_optimized_scheduler=False": {
+        "xla_cpu_enable_concurrency_optimized_scheduler": False},
 }
+
+# The small programs on which a candidate's results must also be bit for bit those of
+# the sweep options (D = 10, 4 runs, N = 20, T = 30): XLA's older emitters agreed on the
+# D = 30 runs above and not on these.
+SMALL_CHECK = (("EDMO", 5), ("EDMO-v0.1", 5), ("DMO", 5), ("DMO-MATLAB", 5), ("LDMO", 5),
+               ("DDMO", 5), ("DMO", 1), ("PSO", 1), ("PSO", 5))
+
+
+def small_check(extra: dict) -> bool:
+    """Whether every program of SMALL_CHECK gives bit for bit the same outputs with
+    the sweep options and with `extra` added."""
+    base = distributed.CPU_COMPILER_OPTIONS
+    for label, function in SMALL_CHECK:
+        algo = algorithms.get(label)
+        program = jax.jit(programs.cell_program(algo, algo.config(pop_size=20, max_iters=30)))
+        problem = problems.make("cec2017", function, 10)
+        kd = sweep.run_keys(0, "cec2017", function, 10, 4)
+        lowered = program.lower(kd, problem)
+        a, b = (jax.tree.map(np.asarray, lowered.compile(compiler_options=o)(kd, problem))
+                for o in (base, {**base, **extra}))
+        if not jax.tree.all(jax.tree.map(lambda x, y: np.array_equal(x, y, equal_nan=True),
+                                         a, b)):
+            return False
+    return True
 
 
 def option_study(label: str, problem, iters: int, repeats: int, compile_repeats: int) -> list:
@@ -106,6 +136,11 @@ def option_study(label: str, problem, iters: int, repeats: int, compile_repeats:
     return rows
 
 
+def small_checks() -> dict:
+    """name -> whether the candidate is bit for bit on SMALL_CHECK too."""
+    return {name: small_check(extra) for name, extra in OPTION_CANDIDATES.items() if extra}
+
+
 def main_option_study(args) -> None:
     f5 = problems.make("cec2017", 5, D)
     rows = []
@@ -114,9 +149,13 @@ def main_option_study(args) -> None:
             rows.append(r)
             print("{:8s} {:40s} compile {:6.2f} s  run {:6.3f} s  bit for bit {}".format(*r),
                   flush=True)
-    body = ("| algorithm | options | compile (s) | run, 30 runs (s) | outputs bit for bit |\n"
-            "|---|---|---:|---:|---|\n" + "".join(
-                f"| {a} | {n} | {c:.2f} | {r:.3f} | {'yes' if same else 'no'} |\n"
+    small = small_checks()
+    print(small, flush=True)
+    body = ("| algorithm | options | compile (s) | run, 30 runs (s) | outputs bit for bit | "
+            "bit for bit at D = 10 (SMALL_CHECK) |\n"
+            "|---|---|---:|---:|---|---|\n" + "".join(
+                f"| {a} | {n} | {c:.2f} | {r:.3f} | {'yes' if same else 'no'} | "
+                f"{'-' if n not in small else 'yes' if small[n] else 'no'} |\n"
                 for a, n, c, r, same in rows))
     body += (f"\nCEC2017 F5, D = {D}, N = {POP}, T = {args.iters}, {RUNS} vmapped runs, float64, "
              f"{jax.devices()[0].device_kind}, jax {jax.__version__}; compile: median of "

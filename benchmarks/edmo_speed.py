@@ -8,10 +8,13 @@ CEC2017 D = 30 protocol (29 functions x 30 runs x 500 iterations, faithful finit
 differences) from the mean 30-run time of the three functions.
 
     python benchmarks/edmo_speed.py               # writes its section of docs/benchmarks.md
-    python benchmarks/edmo_speed.py --iters 100   # quicker; times scaled to T = 500
+    python benchmarks/edmo_speed.py --iters 100   # quicker; times extrapolated to T = 500
 
-With `--iters T'` < 500 the runs last T' iterations and the times are scaled by
-500 / T' (an iteration costs the same throughout a run); the table says so.
+With `--iters T'` < 500 the runs last T' iterations, and the same programs are timed
+with one iteration too; the run times and evaluation counts are extrapolated to
+T = 500 on the line through the two (`to_full`): a run's once-only work (the
+initial population, and EDMO's OLOBL on it) is counted once, every iteration 500
+times. The ratios (30 runs / 1 run, the objective's share) are those of the T' runs.
 
     python benchmarks/edmo_speed.py --ab-draws --dims 30 --iters 100
 
@@ -164,7 +167,17 @@ def objective_rate(problem, points, repeats):
     return points / t
 
 
+def to_full(at_one: float, at_iters: float, iters: int, full: int = 500) -> float:
+    """A run's time (or count) for `full` iterations, on the line through its values
+    for 1 and `iters` iterations: the once-only part once, each iteration `full` times."""
+    if iters == full:
+        return at_iters
+    return at_one + (at_iters - at_one) * (full - 1) / (iters - 1)
+
+
 def measure(name, problem, iters, runs, repeats, share=True):
+    if iters < 2:
+        raise ValueError(f"--iters must be >= 2 (the extrapolation needs two lengths), got {iters}")
     cfg = edmo.preset(name, pop_size=50, max_iters=iters)
     single = jax.jit(edmo.run)
     batch = jax.jit(jax.vmap(edmo.run, in_axes=(0, None, None)))
@@ -172,6 +185,12 @@ def measure(name, problem, iters, runs, repeats, share=True):
     compile_1, t1 = timed(single, keys[0], problem, cfg, repeats=repeats)
     compile_30, t30 = timed(batch, keys, problem, cfg, repeats=repeats)
     n_evals = int(single(keys[0], problem, cfg).n_evals)
+    one = dataclasses.replace(cfg, max_iters=1)
+    _, t1_one = timed(single, keys[0], problem, one, repeats=repeats)
+    _, t30_one = timed(batch, keys, problem, one, repeats=repeats)
+    evals_one = int(single(keys[0], problem, one).n_evals)
+    full = dict(t1=to_full(t1_one, t1, iters), t30=to_full(t30_one, t30, iters),
+                evals=to_full(evals_one, n_evals, iters))
     share_value = float("nan")
     generic_share = None
     if share:  # one more compilation: the same run with a free objective
@@ -189,9 +208,9 @@ def measure(name, problem, iters, runs, repeats, share=True):
     # Only for algorithms whose evaluations are all plain ones (not BDFSS's stencils,
     # which the structured axis path evaluates at another rate).
     floor = float("nan")
-    if not cfg.bdfss:
-        floor = runs * n_evals / objective_rate(problem, 10 * runs * cfg.pop_size, repeats)
-    return dict(compile=compile_30, t1=t1, t30=t30, evals=n_evals,
+    if not cfg.bdfss:  # for the T = 500 run's evaluations
+        floor = runs * full["evals"] / objective_rate(problem, 10 * runs * cfg.pop_size, repeats)
+    return dict(compile=compile_30, t1=t1, t30=t30, evals=n_evals, full=full,
                 rate=runs * n_evals / t30, objective_share=share_value, floor=floor,
                 generic_share=generic_share)
 
@@ -217,7 +236,6 @@ def main(argv=None):
     rows, protocol = [], {}
     for dim in args.dims:
         iters = args.iters_large if (dim >= 100 and args.iters_large) else args.iters
-        scale = 500 / iters
         for fn in args.functions:
             p = problems.make("cec2017", fn, dim=dim)
             for name in args.algorithms:
@@ -226,8 +244,8 @@ def main(argv=None):
                 if not args.no_write:  # a long benchmark never loses finished rows
                     write_section("edmo_speed", "## DMO and EDMO speed", render(args, rows, protocol))
                 if dim == 30:
-                    protocol.setdefault(name, []).append(m["t30"] * scale)
-                print(name, f"F{fn}", f"D={dim}", {k: v if k == "generic_share" else round(v, 4)
+                    protocol.setdefault(name, []).append(m["full"]["t30"])
+                print(name, f"F{fn}", f"D={dim}", {k: v if k in ("generic_share", "full") else round(v, 4)
                                                 for k, v in m.items()},
                       file=sys.stderr, flush=True)
     text = render(args, rows, protocol)
@@ -240,8 +258,10 @@ def render(args, rows, protocol) -> str:
     lines = [
         f"Command: `python benchmarks/edmo_speed.py --iters {args.iters}"
         + (f" --iters-large {args.iters_large}" if args.iters_large else "") + f" --repeats {args.repeats}`. "
-        "Runs last T' iterations (column T'); run times and evaluation counts are scaled by "
-        "500 / T' to T = 500 (an iteration costs the same throughout a run); compile times are not.",
+        "Runs last T' iterations (column T'), and 1 iteration; run times and evaluation "
+        "counts are extrapolated to T = 500 on the line through the two (the once-only work "
+        "of a run, such as EDMO's OLOBL on the initial population, counted once); the ratios "
+        "and shares are those of the T' runs; compile times are of the T' programs.",
         f"N = 50, {args.runs} vmapped runs, float64, median of {args.repeats} repeats, "
         f"JAX {jax.__version__}, {jax.devices()[0].platform}, 2-core machine.",
         "",
@@ -255,28 +275,28 @@ def render(args, rows, protocol) -> str:
         "",
         "| algorithm | function | D | T' | compile (s) | 1 run (s) | 30 runs (s) | 30 runs / 1 run "
         "| objective floor (s) | floor / 1 run | evals per run | evals/s (30 runs) | objective share "
-        "| share with the generic axis path (its 30-run time) |",
+        "| share with the generic axis path (its 30-run time for T' iterations) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, fn, dim, iters, m in rows:
-        scale = 500 / iters
+        full = m["full"]
         lines.append(
-            f"| {name} | F{fn} | {dim} | {iters} | {m['compile']:.2f} | {m['t1'] * scale:.3f} | "
-            f"{m['t30'] * scale:.3f} | {m['t30'] / m['t1']:.2f} | "
+            f"| {name} | F{fn} | {dim} | {iters} | {m['compile']:.2f} | {full['t1']:.3f} | "
+            f"{full['t30']:.3f} | {m['t30'] / m['t1']:.2f} | "
             + ("- | - | " if m["floor"] != m["floor"] else
-               f"{m['floor'] * scale:.3f} | {m['floor'] / m['t1']:.2f} | ")
-            + f"{int(m['evals'] * scale)} | "
+               f"{m['floor']:.3f} | {m['floor'] / full['t1']:.2f} | ")
+            + f"{int(full['evals'])} | "
             f"{m['rate']:.3g} | "
             + ("-" if m["objective_share"] != m["objective_share"] else f"{100 * m['objective_share']:.0f}%")
             + " | " + ("-" if m["generic_share"] is None else
-                       f"{100 * m['generic_share'][0]:.0f}% ({m['generic_share'][1] * scale:.2f} s)")
+                       f"{100 * m['generic_share'][0]:.0f}% ({m['generic_share'][1]:.2f} s)")
             + " |")
     dmo = [(fn, dim, m) for name, fn, dim, _, m in rows if name == "DMO"]
     if dmo:
         lines.append("")
         lines.append("Target *30 vmapped DMO runs at most 3 x one run*: "
                      + "; ".join(f"F{fn} D={dim}: {m['t30'] / m['t1']:.1f}x (floor "
-                                 f"{m['floor'] / m['t1']:.1f}x)" for fn, dim, m in dmo)
+                                 f"{m['floor'] / m['full']['t1']:.1f}x)" for fn, dim, m in dmo)
                      + ". Where the floor is above 3x, the evaluations of 30 runs alone take "
                        "longer than 3 single runs on this machine, so the target cannot be met by "
                        "any change of the algorithm's code.")

@@ -351,8 +351,9 @@ class Sweep:
 
     def cells(self) -> List["Cell"]:
         """Cells in execution order: by dimension, function, algorithm, so that a
-        sweep stopped midway has whole functions (every algorithm) to report. The
-        compiled programs of a dimension stay in memory, one per algorithm."""
+        sweep stopped midway has whole functions (every algorithm) to report (while
+        `run` is still compiling programs ahead, cells whose program is ready go
+        first). The compiled programs of a dimension stay in memory, one per algorithm."""
         return [Cell(a.label, self.suite, f, d) for f, d in self.problems()
                 for a in self.algorithms]
 

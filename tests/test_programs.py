@@ -80,5 +80,6 @@ def test_a_sweep_compiled_ahead_gives_the_same_cells(tmp_path):
         for k in a[cell]:
             np.testing.assert_array_equal(a[cell][k], b[cell][k], err_msg=f"{cell}:{k}")
     cells = ahead.manifest["cells"]
-    assert sum(c["compile_s"] > 0 for c in cells.values()) <= 3  # one program per algorithm
-    assert all(c["compile_wait_s"] >= 0 for c in cells.values())
+    assert sum(c["compile_s"] > 0 for c in cells.values()) == 3  # one program per algorithm
+    for c in cells.values():  # each program is counted on a cell of its own algorithm
+        assert cells[c["compiled_by"]]["label"] == c["label"] and c["compile_wait_s"] >= 0

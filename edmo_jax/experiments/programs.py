@@ -19,6 +19,7 @@ a cold `edmo run` on 2 idle cores), so three things keep it off the path:
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import time
 from concurrent import futures
@@ -90,12 +91,12 @@ class Programs:
 
     def __init__(self, cells: Sequence, signature: Callable[[Any], Hashable],
                  compile: Callable[[Any], Any], ahead: bool = True):
-        self._signature = signature
+        self._signature = functools.lru_cache(maxsize=None)(signature)  # once per cell
         self._compile = compile
         self._jobs: Dict[Hashable, futures.Future] = {}
         self._firsts: Dict[Hashable, Any] = {}
         for cell in cells:
-            self._firsts.setdefault(signature(cell), cell)
+            self._firsts.setdefault(self._signature(cell), cell)
         self._pool = futures.ThreadPoolExecutor(1, "edmo-compile") if ahead else None
         if ahead:
             for sig, cell in self._firsts.items():

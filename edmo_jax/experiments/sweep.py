@@ -31,7 +31,9 @@ renamed, so a killed sweep leaves only whole files):
 
     manifest.json              the sweep's spec, package versions, devices, and per
                                cell: seeds tag, evaluation counts, compile and wall
-                               times, the sha256 of its npz and of its run keys
+                               times (and how long the cell waited for a program
+                               compiled ahead), the sha256 of its npz and of its
+                               run keys
     cells/<cell>.npz           best_fitness (R,), best_position (R, D), curve (R, T),
                                evals (R, T), n_evals (R,), evals_by_phase (R, P),
                                initial_best (R,), n_nonfinite (R,), key_data (R, 2)

@@ -118,8 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="this process is one of several independent workers (SLURM array "
                         "tasks, shells) on --out: each claims a cell before computing it, "
                         "none is computed twice, an abandoned claim expires after 5 min; "
-                        "the worker that completes the sweep writes the report "
-                        "(see edmo_jax.experiments.claims)")
+                        "the worker that completes the sweep writes the report; one worker "
+                        "per machine (several on one machine's cores are slower than one; "
+                        "see edmo_jax.experiments.claims)")
     _distributed_options(p)
     _common(p)
     p.set_defaults(func=cmd_bench, make_sweep=bench_sweep)

@@ -17,8 +17,8 @@ read-merge-write of the manifest; a lock whose holder died expires the same way.
 Times are compared with this host's clock: hosts sharing a directory need clocks
 within `timeout_s` of each other (NTP is enough for the default five minutes).
 
-Workers are for separate machines (or separate sets of cores), not for sharing one
-machine's cores: each process runs XLA's CPU thread pool over all of them, and two
+Workers are for separate machines, not for sharing one machine's cores (workers
+pinned to disjoint cores were not measured): each process runs XLA's CPU thread pool over all of them, and two
 workers on the same 2 cores took 1.4-1.8x the wall time of one worker per function
 of the D = 100 protocol (CMA-ES's and LSHADE-cnEpSin's cells about 10x each;
 docs/benchmarks.md, "The D = 100 protocol").

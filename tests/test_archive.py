@@ -48,8 +48,9 @@ def rebuild(folder, out):
     """The report of `folder`'s archive rebuilt into `out` from the archive alone,
     by the command of its kind: (kind, the files in `folder`, the rebuilt ones)."""
     arc = archive.load(os.path.join(folder, archive.FILE))
-    if arc.kind == "sweep":
-        report.build(arc.root, out=out, plots=False)
+    if arc.kind == "sweep":  # a committed partial report (it says so) rebuilds as one
+        report.build(arc.root, out=out, plots=False,
+                     partial=arc.missing() != [])
     elif arc.kind == "readings":
         readings_study().main(["--from-archive", folder, "--out", out])
         out = os.path.join(out, arc.extra["part"])

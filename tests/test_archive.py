@@ -48,9 +48,11 @@ def rebuild(folder, out):
     """The report of `folder`'s archive rebuilt into `out` from the archive alone,
     by the command of its kind: (kind, the files in `folder`, the rebuilt ones)."""
     arc = archive.load(os.path.join(folder, archive.FILE))
-    if arc.kind == "sweep":  # a committed partial report (it says so) rebuilds as one
-        report.build(arc.root, out=out, plots=False,
-                     partial=arc.missing() != [])
+    if arc.kind == "sweep":  # a committed partial report rebuilds as one, and says so
+        partial = arc.missing() != []
+        if partial:
+            assert "## Incomplete sweep" in open(os.path.join(folder, "report.md")).read()
+        report.build(arc.root, out=out, plots=False, partial=partial)
     elif arc.kind == "readings":
         readings_study().main(["--from-archive", folder, "--out", out])
         out = os.path.join(out, arc.extra["part"])

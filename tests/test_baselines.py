@@ -102,9 +102,15 @@ def test_vmap_equals_loop(name):
     batch = jax.jit(jax.vmap(m.run, in_axes=(0, None, None)))(keys, PROBLEM, config)
     for i in range(3):
         one = fn(keys[i], PROBLEM, config)
+        # Differences below 1e-8 of the starting fitness are rounding: on an AMD EPYC
+        # (no AVX-512) LSHADE-cnEpSin's batched and single curves part by up to 1.5e-6
+        # (6.5e-9 of its initial best, 230) near the optimum, at 19 of 300 iterations from
+        # the 87th, and
+        # meet again; a batching bug differs by the order of the fitness itself.
+        scale = 1e-8 * abs(float(one.initial_best))
         for field in ("best_fitness", "curve", "evals", "n_evals"):
             np.testing.assert_allclose(getattr(batch, field)[i], getattr(one, field),
-                                       rtol=1e-9, atol=1e-12, err_msg=field)
+                                       rtol=1e-9, atol=max(1e-12, scale), err_msg=field)
         # Near the optimum of a quadratic a fitness rounding of 1e-16 moves the best
         # point by ~sqrt(1e-16): batched and single programs may round differently.
         np.testing.assert_allclose(batch.best_position[i], one.best_position,

@@ -104,9 +104,8 @@ def test_vmap_equals_loop(name):
         one = fn(keys[i], PROBLEM, config)
         # Differences below 1e-8 of the starting fitness are rounding: on an AMD EPYC
         # (no AVX-512) LSHADE-cnEpSin's batched and single curves part by up to 1.5e-6
-        # (6.5e-9 of its initial best, 230) near the optimum, at 19 of 300 iterations from
-        # the 87th, and
-        # meet again; a batching bug differs by the order of the fitness itself.
+        # (6.5e-9 of its initial best, 230) near the optimum, at 19 of 300 iterations
+        # from the 87th, and meet again; a batching bug differs by the order of f.
         scale = 1e-8 * abs(float(one.initial_best))
         for field in ("best_fitness", "curve", "evals", "n_evals"):
             np.testing.assert_allclose(getattr(batch, field)[i], getattr(one, field),

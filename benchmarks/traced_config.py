@@ -36,13 +36,11 @@ from edmo_jax.experiments import distributed, programs, sweep as ex  # noqa: E40
 
 
 def leaves_as_arguments(algo, treedef):
-    """The cell program with the config rebuilt from argument leaves."""
-    batched = jax.vmap(algo.run, in_axes=(0, None, None))
-
+    """The cell program (`programs.cell_program`) with the config rebuilt from
+    argument leaves instead of closed over as constants."""
     def program(key_data, problem, leaves):
         config = jax.tree_util.tree_unflatten(treedef, leaves)
-        res = batched(jax.random.wrap_key_data(key_data), problem, config)
-        return {name: getattr(res, name) for name in programs.ARRAYS}
+        return programs.cell_program(algo, config)(key_data, problem)
 
     return program
 

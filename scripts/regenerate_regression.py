@@ -81,7 +81,8 @@ def main(argv=None) -> int:
     out = {
         "about": "Fixed-seed regression values of tests/test_regression.py (runs in "
                  "tests/reference_runs.py), written by scripts/regenerate_regression.py "
-                 "--write. Checked to 1e-9 relative.",
+                 "--write. Checked: counts exactly, values to 1e-9 relative plus 1e-8 "
+                 "of the run's initial best (reference_runs.SCALE_TOL).",
         "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "versions": {"jax": jax.__version__, "jaxlib": jax.lib.__version__
                      if hasattr(jax.lib, "__version__") else None},

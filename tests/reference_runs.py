@@ -131,18 +131,36 @@ def load() -> dict:
         return json.load(fh)["entries"]
 
 
-def differences(old: dict, new: dict, rtol: float = 1e-9):
-    """Fields of `new` that differ from `old` beyond `rtol` (relative), as text."""
+# How far a stored value may move on another CPU. XLA compiles for the host's vector
+# instructions (AVX-512 or AVX2, ...), so sums are added in another order and runs
+# part in the last bits; near an optimum that is a large relative change of a tiny
+# best (LSHADE-cnEpSin's 5.6e-16 became 2.6e-17 on an AVX2 AMD EPYC), but measured
+# against the run's own scale, its initial best, every entry stayed within 1.4e-10
+# (36 entries, AVX2 against the AVX-512 machine that stored them). A change of the
+# algorithm moves the 5%, 25% and 50% points by far more than 1e-8 of that scale.
+SCALE_TOL = 1e-8
+
+
+def differences(old: dict, new: dict, rtol: float = 1e-9, scale_tol: float = SCALE_TOL):
+    """Fields of `new` that differ from `old`, as text: counts and indices exactly,
+    values beyond `rtol` (relative) plus `scale_tol` times the stored initial best
+    (absolute: rounding of another CPU, see SCALE_TOL)."""
     out = []
+    scale = abs(old["curve"][0]) if old.get("curve") else 0.0
     for field in ("best_fitness", "n_evals", "curve_index", "curve"):
         a, b = old.get(field), new[field]
         if a is None or np.shape(a) != np.shape(b):
             out.append(f"{field}: {a!r} -> {b!r}")
             continue
+        if field in ("n_evals", "curve_index"):
+            if not np.array_equal(a, b):
+                out.append(f"{field}: {a!r} -> {b!r}")
+            continue
         a, b = np.asarray(a, float), np.asarray(b, float)
-        if not np.allclose(a, b, rtol=rtol, atol=0.0, equal_nan=True):
+        if not np.allclose(b, a, rtol=rtol, atol=scale_tol * scale, equal_nan=True):
             rel = np.max(np.abs(a - b) / np.maximum(np.abs(a), np.finfo(float).tiny))
-            out.append(f"{field}: {a.tolist()} -> {b.tolist()} (max rel. diff {rel:.3g})")
+            out.append(f"{field}: {a.tolist()} -> {b.tolist()} (max rel. diff {rel:.3g}, "
+                       f"max diff / initial best {np.max(np.abs(a - b)) / max(scale, np.finfo(float).tiny):.3g})")
     return out
 
 

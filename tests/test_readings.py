@@ -423,7 +423,7 @@ OLD_RESULTS = {
 
 
 @pytest.mark.parametrize("name,max_evals", list(OLD_RESULTS))
-def test_old_results_reproduce_bit_for_bit(name, max_evals, monkeypatch):
+def test_old_results_reproduce(name, max_evals, monkeypatch):
     # with the alpha roulette's draw of then (changed in issue 16: same distribution,
     # other numbers; docs/algorithm.md, "Random draws")
     monkeypatch.setattr(dmo, "alpha_roulette", dmo.gumbel_roulette)
@@ -432,4 +432,7 @@ def test_old_results_reproduce_bit_for_bit(name, max_evals, monkeypatch):
                       max_evals=max_evals)
     run = jax.jit(edmo.run)
     got = [float(run(jax.random.key(k), problem, cfg).best_fitness) for k in range(3)]
-    assert got == OLD_RESULTS[(name, max_evals)]
+    # bit for bit on the machine that stored them; another CPU's vector instructions
+    # add in another order (2e-16 apart seen on an AVX2 AMD EPYC). A changed reading
+    # moves these bests by percents.
+    np.testing.assert_allclose(got, OLD_RESULTS[(name, max_evals)], rtol=1e-12, atol=0)

@@ -2,8 +2,9 @@
 
 The runs are those of `reference_runs` (shared with test_edmo and test_baselines, so
 they cost no extra compilation in a full session); their final best, evaluation count
-and a few curve points are stored in tests/data/regression.json and checked to 1e-9
-relative. A change here means the numbers an algorithm produces changed: if that is
+and a few curve points are stored in tests/data/regression.json and checked: counts
+exactly, values to 1e-9 relative plus 1e-8 of the run's initial best (another CPU's
+vector instructions round differently; `reference_runs.SCALE_TOL`). A change here means the numbers an algorithm produces changed: if that is
 intended (a new default, another random draw), regenerate the file deliberately with
 `python scripts/regenerate_regression.py --write`, read what it prints, and commit the
 file with the reason.

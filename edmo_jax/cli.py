@@ -12,6 +12,7 @@
     edmo report results/part --partial   # an unfinished sweep: what is missing, and
                                          # the ranks of the complete functions only
     edmo report docs/results/engineering # a study's archive: its own report, rebuilt
+    edmo merge results/part1 results/part2 --out results/all   # parts of one sweep
     edmo --version
 
 Bad input or a bad path is one `edmo: error: ...` line naming the fix, exit code 2.
@@ -161,6 +162,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reference", default=None,
                    help="reference algorithm of the tests (default: the sweep's)")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("merge", help="join parts of one sweep into one archive",
+                       description="Write OUT/archive.npz holding the cells of several parts "
+                       "of the same sweep (results directories or archives: the tasks of a "
+                       "job array, a partial report's archive and the rest computed later), "
+                       "the archive one directory holding all of them would give; then "
+                       "`edmo report OUT` writes its report.")
+    p.add_argument("parts", nargs="+", help="results directories or archives of one sweep")
+    p.add_argument("--out", required=True, help="folder for the merged archive.npz")
+    p.set_defaults(func=cmd_merge)
 
     # The studies' subcommands: `edmo engineering` and `edmo uav`. Each study module
     # adds its parser with its own flags (add_subparser) and these shared ones; a
@@ -372,6 +383,21 @@ def cmd_report(args) -> int:
                            partial=args.partial, reference=args.reference)
     print(f"report: {written['report'][0]} ({len(written['tables'])} tables, "
           f"{len(written['plots'])} plots)")
+    return 0
+
+
+def cmd_merge(args) -> int:
+    from edmo_jax.experiments import archive, report
+    parts = []
+    for path in args.parts:
+        arc, cells = report.source(path)
+        parts.append(arc if arc is not None else archive.pack(cells))
+    merged = archive.merge(parts)
+    path = archive.save(merged, os.path.join(args.out, archive.FILE))
+    missing = len(merged.missing())
+    print(f"archive: {path} ({len(merged.meta['cells'])} cells from {len(parts)} parts"
+          + (f"; {missing} still missing: `edmo report {args.out} --partial`)" if missing
+             else f"); `edmo report {args.out}` writes its report"))
     return 0
 
 

@@ -326,3 +326,80 @@ def test_a_sweep_report_never_replaces_a_study_archive(tiny, tmp_path):
     shutil.rmtree(os.path.join(src, "cells"))
     with pytest.raises(ValueError, match="engineering archive"):
         report.build(src, plots=False)
+
+
+def _same_archive(merged, whole, timings=True):
+    """Equal arrays (NaN equal), cells, grids, status and cell metadata (but for
+    the times of a computation, without `timings`; their results' sha256 agree)."""
+    assert sorted(merged.arrays) == sorted(whole.arrays)
+    for k in whole.arrays:
+        assert merged.arrays[k].dtype == whole.arrays[k].dtype, k
+        np.testing.assert_array_equal(merged.arrays[k], whole.arrays[k], err_msg=k)
+    for k in ("cells", "grids", "status", "reference", "band_points", "grid_per_decade"):
+        assert merged.meta[k] == whole.meta[k], k
+    drop = set() if timings else {"compile_s", "run_s", "compile_wait_s", "compiled_by"}
+    assert ({c: {k: v for k, v in m.items() if k not in drop}
+             for c, m in merged.manifest["cells"].items()} ==
+            {c: {k: v for k, v in m.items() if k not in drop}
+             for c, m in whole.manifest["cells"].items()})
+    assert all(m["sha256"] for m in merged.manifest["cells"].values())
+    assert merged.manifest["spec"] == whole.manifest["spec"]
+
+
+def test_merged_parts_are_the_archive_of_the_whole(tmp_path):
+    """Two directories holding parts of one sweep merge into the archive packed from
+    one directory holding every cell, and its report is that report; the parts'
+    evaluation grids differ (A spends 10 evaluations an iteration, B 1000), so A's
+    runs are read past their own grid (at their final error)."""
+    whole = _write(tmp_path / "whole", {"A": 10, "B": 1000}, {"A": 1.0, "B": 0.1})
+    parts = []
+    for drop in ("B", "A"):
+        root = str(tmp_path / f"without_{drop}")
+        shutil.copytree(whole, root)
+        for f in (1, 2):
+            for ext in (".json", ".npz"):
+                os.remove(os.path.join(root, "cells", ex.Cell(drop, "tiny", f, 3).id + ext))
+        parts.append(archive.pack(ex.load(root)))
+    assert len(parts[0].grid(3)) < len(parts[1].grid(3))
+    assert parts[0].missing() and parts[1].missing()
+    merged = archive.merge(parts)
+    _same_archive(merged, archive.pack(ex.load(whole)))
+    assert merged.missing() == [] and len(merged.manifest["merged_from"]) == 2
+    # saved and loaded, the merged archive gives the whole sweep's report
+    report.build(whole, plots=False)
+    out = str(tmp_path / "merged")
+    archive.save(merged, os.path.join(out, archive.FILE))
+    report.build(out, plots=False)
+    assert _files(out) == _files(whole)
+    # the command line, from a results directory and an archive file
+    saved = archive.save(parts[1], str(tmp_path / "part_B.npz"))
+    again = str(tmp_path / "cli")
+    assert cli.main(["merge", str(tmp_path / "without_B"), saved, "--out", again]) == 0
+    _same_archive(archive.load(os.path.join(again, archive.FILE)), merged)
+    # a part of another sweep, or another computation of one cell, is refused
+    other = archive.pack(ex.load(fake_results(tmp_path / "other")))
+    with pytest.raises(ValueError, match="is of another sweep"):
+        archive.merge([parts[0], other])
+    twin = archive.pack(ex.load(_write(tmp_path / "again", {"A": 10, "B": 1000},
+                                       {"A": 2.0, "B": 0.1})))
+    with pytest.raises(ValueError, match="differs between"):
+        archive.merge([parts[0], twin])
+
+
+def test_functions_of_a_sweep_in_two_directories_merge_into_the_whole(tiny, tmp_path):
+    """`sweep.run(functions=...)`: the parts of a real sweep computed in two
+    directories (a job array split by functions) merge into the archive of the
+    uninterrupted sweep, bit for bit."""
+    parts = []
+    for i, functions in enumerate(([1], [2, 3])):
+        root = str(tmp_path / f"part{i}")
+        done = []
+        ex.run(tiny_sweep(algorithms=("PSO", "DE"), runs=6), root, progress=False,
+               functions=functions, callback=lambda c, m: done.append(c.function))
+        assert sorted(set(done)) == functions
+        parts.append(archive.pack(ex.load(root)))
+    _same_archive(archive.merge(parts), archive.load(os.path.join(tiny, archive.FILE)),
+                  timings=False)
+    with pytest.raises(ValueError, match=r"functions \[4\] are not in the sweep; valid "
+                                         r"functions: \[1, 2, 3\]"):
+        ex.run(tiny_sweep(), str(tmp_path / "bad"), progress=False, functions=[4])

@@ -330,6 +330,106 @@ def of(results, positions: bool = False) -> Archive:
     return packed[positions]
 
 
+# -------------------------------------------------------------------------- merge
+def merge(archives: List[Archive]) -> Archive:
+    """One archive of the cells of several archives of the same sweep (the same
+    spec: the parts of a job array split with `sweep.run(functions=...)`, or a
+    partial report's archive and the rest computed later). It equals the archive
+    packed from one directory holding all those cells (tests/test_archive.py): the
+    evaluation grid of a dimension spans every part's, and a part's runs are read at
+    a count outside its own grid as `pack` would (NaN below its first count, the
+    final error above its last). A cell in two parts must be the same cell (its
+    recorded sha256); the manifest is the first part's, with every part's versions
+    under `merged_from`."""
+    if not archives:
+        raise ValueError("merge needs at least one archive")
+    first = archives[0]
+    for arc in archives:
+        name = arc.root or "an archive"
+        if arc.kind != "sweep" or arc.positions:
+            raise ValueError(f"{name} is a {arc.kind!r} study's archive; only sweep "
+                             "archives (a report's) merge")
+        if arc.manifest["spec"] != first.manifest["spec"]:
+            keys = sorted(k for k in set(arc.spec) | set(first.spec)
+                          if arc.spec.get(k) != first.spec.get(k))
+            raise ValueError(f"{name} is of another sweep than {first.root or 'the first'} "
+                             f"(its spec differs in {keys}); only parts of one sweep merge")
+        for key in ("band_points", "grid_per_decade", "format"):
+            if arc.meta[key] != first.meta[key]:
+                raise ValueError(f"{name} has {key} {arc.meta[key]}, the first "
+                                 f"{first.meta[key]}; rebuild both with this code")
+    source = {}  # cell id -> (archive, row)
+    for arc in archives:
+        for cid, row in arc._row.items():
+            if cid in source:
+                other = source[cid][0]
+                if other.manifest["cells"][cid].get("sha256") != arc.manifest["cells"][cid].get("sha256"):
+                    raise ValueError(f"cell {cid} differs between {other.root} and {arc.root}; "
+                                     "a merge takes each cell from one computation")
+                continue
+            source[cid] = (arc, row)
+    suite, runs = first.suite, first.runs
+    order = [Cell(a, suite, f, d).id for f, d in first.problems for a in first.labels
+             if Cell(a, suite, f, d).id in source]
+    budget = experiment.Budget(**first.spec["budget"])
+    grids = {}
+    for d in first.dims:
+        parts = [arc.grid(d) for arc in archives if d in arc._grids and len(arc.grid(d))]
+        if parts:
+            grids[d] = evaluation_grid(min(int(g[0]) for g in parts),
+                                       max(int(g[-1]) for g in parts), budget.max_evals_at(d))
+    C = len(order)
+    G = max([len(g) for g in grids.values()] + [1])
+    P = max(arc.arrays["evals_by_phase"].shape[2] for arc in archives)
+    K = max(arc.arrays["band"].shape[2] for arc in archives)
+    arrays = {"optimum": np.zeros(C), "best_fitness": np.zeros((C, runs)),
+              "initial_best": np.zeros((C, runs)), "n_evals": np.zeros((C, runs), np.int64),
+              "n_nonfinite": np.zeros((C, runs), np.int64),
+              "evals_by_phase": np.zeros((C, runs, P), np.int64),
+              "band_iteration": np.zeros((C, K), np.int32),
+              "band": np.full((C, 4, K), np.nan, np.float32),
+              "grid_error": np.full((C, runs, G), np.nan, np.float32)}
+    for i, cid in enumerate(order):
+        arc, row = source[cid]
+        for k in ("optimum",) + PER_RUN:
+            arrays[k][i] = arc.arrays[k][row]
+        ebp = arc.arrays["evals_by_phase"][row]
+        arrays["evals_by_phase"][i, :, :ebp.shape[1]] = ebp
+        k_band = arc.arrays["band"].shape[2]
+        arrays["band_iteration"][i, :k_band] = arc.arrays["band_iteration"][row]
+        arrays["band"][i, :, :k_band] = arc.arrays["band"][row]
+        dim = arc.manifest["cells"][cid]["dim"]
+        own, grid = arc.grid(dim), grids[dim]
+        if not len(own):
+            raise ValueError(f"{arc.root}: no evaluation grid at D = {dim}; rebuild it "
+                             "from its results directory with this code")
+        values = arc.arrays["grid_error"][row, :, :len(own)]
+        # the last step with counts <= g: past every step of this part's runs (g above
+        # its grid) the final error, before its first step (below) none
+        final = (arc.arrays["best_fitness"][row] - arc.arrays["optimum"][row]).astype(np.float32)
+        at = np.searchsorted(own, grid)
+        found = (at < len(own)) & (own[np.minimum(at, len(own) - 1)] == grid)
+        out = np.where(grid[None, :] > own[-1], final[:, None], np.float32(np.nan))
+        out[:, found] = values[:, at[found]]
+        arrays["grid_error"][i, :, :len(grid)] = out
+    manifest = dict(first.manifest)
+    manifest["cells"] = {cid: source[cid][0].manifest["cells"][cid] for cid in order}
+    manifest["merged_from"] = [{"archive": arc.root, "created": arc.manifest.get("created"),
+                                "versions": arc.manifest.get("versions")} for arc in archives]
+    status = {}
+    for arc in archives:
+        for cid, why in arc.meta["status"].items():
+            if cid not in source and (cid not in status or status[cid][0] == "missing"):
+                status[cid] = why
+    meta = {"format": FORMAT, "manifest": manifest, "cells": order, "status": status,
+            "grids": {str(d): g.tolist() for d, g in grids.items()},
+            "reference": first.meta.get("reference"),
+            "band_points": first.meta["band_points"],
+            "grid_per_decade": first.meta["grid_per_decade"]}
+    meta = json.loads(json.dumps(meta, default=experiment._json_default, sort_keys=True))
+    return Archive(arrays, meta, "", first.reference)
+
+
 # ------------------------------------------------------------------ save and load
 def _npy(a: np.ndarray) -> bytes:
     buf = io.BytesIO()

@@ -863,11 +863,14 @@ def run(sweep: Sweep, out_dir: str, *, n_devices: Optional[int] = None,
         progress: bool = True, callback: Optional[Callable[[Cell, dict], None]] = None,
         stream=None, shared: bool = False,
         claim_timeout_s: float = claims.TIMEOUT_S, cache=None,
-        labels: Optional[Sequence[str]] = None, compile_ahead: bool = True) -> Store:
+        labels: Optional[Sequence[str]] = None, functions: Optional[Sequence[int]] = None,
+        compile_ahead: bool = True) -> Store:
     """Run (or resume) `sweep` into `out_dir`; returns the store.
 
-    `labels`: compute only the cells of these algorithm labels in this call (the
-    others stay missing, for a later call; the spec is the whole sweep's). Each
+    `labels`, `functions`: compute only the cells of these algorithm labels and/or
+    function numbers in this call (the others stay missing, for a later call or
+    another directory whose archive `archive.merge` joins to this one's; the spec,
+    and so every shared program and result, is the whole sweep's). Each
     cell's json records the code (`git_state`) that computed it, so a directory
     filled by calls at several commits says which cell came from which.
 
@@ -903,17 +906,17 @@ def run(sweep: Sweep, out_dir: str, *, n_devices: Optional[int] = None,
                          "all processes compute every cell together (use one or the other)")
     with compile_cache(cache):
         return _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
-                    claim_timeout_s, labels, compile_ahead)
+                    claim_timeout_s, labels, functions, compile_ahead)
 
 
 def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
-         claim_timeout_s, labels=None, compile_ahead=True) -> Store:
-    if labels is not None:
-        unknown = sorted(set(labels) - {a.label for a in sweep.algorithms})
-        if unknown:
-            raise ValueError(f"labels {unknown} are not in the sweep; valid labels: "
-                             f"{[a.label for a in sweep.algorithms]}")
+         claim_timeout_s, labels=None, functions=None, compile_ahead=True) -> Store:
     pairs = sweep.problems()
+    for what, chosen, valid in (("labels", labels, [a.label for a in sweep.algorithms]),
+                                ("functions", functions, sorted({f for f, _ in pairs}))):
+        unknown = sorted(set(chosen) - set(valid)) if chosen is not None else []
+        if unknown:
+            raise ValueError(f"{what} {unknown} are not in the sweep; valid {what}: {valid}")
     dims = sorted({d for _, d in pairs})
     all_configs = {d: configs(sweep, d) for d in dims}  # fail early, write nothing
     built = {p: sweep.build(*p) for p in pairs}
@@ -929,6 +932,8 @@ def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
     cells = sweep.cells()
     if labels is not None:
         cells = [c for c in cells if c.label in set(labels)]
+    if functions is not None:
+        cells = [c for c in cells if c.function in set(functions)]
     code = git_state(versions())
     done = distributed.broadcast_from_main(np.array(
         store.reconcile(cells, stream) if distributed.is_main() else [0] * len(cells),

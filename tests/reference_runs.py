@@ -158,9 +158,11 @@ def differences(old: dict, new: dict, rtol: float = 1e-9, scale_tol: float = SCA
             continue
         a, b = np.asarray(a, float), np.asarray(b, float)
         if not np.allclose(b, a, rtol=rtol, atol=scale_tol * scale, equal_nan=True):
-            rel = np.max(np.abs(a - b) / np.maximum(np.abs(a), np.finfo(float).tiny))
+            tiny = np.finfo(float).tiny
+            rel = np.max(np.abs(a - b) / np.maximum(np.abs(a), tiny))
+            of_scale = np.max(np.abs(a - b)) / max(scale, tiny)
             out.append(f"{field}: {a.tolist()} -> {b.tolist()} (max rel. diff {rel:.3g}, "
-                       f"max diff / initial best {np.max(np.abs(a - b)) / max(scale, np.finfo(float).tiny):.3g})")
+                       f"max diff / initial best {of_scale:.3g})")
     return out
 
 

@@ -363,7 +363,8 @@ def merge(archives: List[Archive]) -> Archive:
         for cid, row in arc._row.items():
             if cid in source:
                 other = source[cid][0]
-                if other.manifest["cells"][cid].get("sha256") != arc.manifest["cells"][cid].get("sha256"):
+                sha = other.manifest["cells"][cid].get("sha256")
+                if sha is None or sha != arc.manifest["cells"][cid].get("sha256"):
                     raise ValueError(f"cell {cid} differs between {other.root} and {arc.root}; "
                                      "a merge takes each cell from one computation")
                 continue

@@ -228,6 +228,19 @@ def _at_grid(counts: np.ndarray, errors: np.ndarray, grid: np.ndarray) -> np.nda
     return np.where(k >= 0, vals, np.nan)
 
 
+def _empty(cells: int, runs: int, phases: int, band: int, grid: int) -> Dict[str, np.ndarray]:
+    """A report archive's arrays for `cells` cells, before they are filled: zero
+    counts, NaN bands and grid errors (past a shorter band or grid they stay so)."""
+    C, R = cells, runs
+    return {"optimum": np.zeros(C), "best_fitness": np.zeros((C, R)),
+            "initial_best": np.zeros((C, R)), "n_evals": np.zeros((C, R), np.int64),
+            "n_nonfinite": np.zeros((C, R), np.int64),
+            "evals_by_phase": np.zeros((C, R, phases), np.int64),
+            "band_iteration": np.zeros((C, band), np.int32),
+            "band": np.full((C, 4, band), np.nan, np.float32),
+            "grid_error": np.full((C, R, grid), np.nan, np.float32)}
+
+
 def pack(results, band_points: int = BAND_POINTS, positions: bool = False,
          extra: Optional[dict] = None) -> Archive:
     """The archive of a `sweep.Results` (the cells that verify), in memory;
@@ -254,15 +267,8 @@ def pack(results, band_points: int = BAND_POINTS, positions: bool = False,
                       np.asarray(cells[k][0]["evals"], np.float64), opts[k], band_points)
              for k in done}
     K = max([len(it) for it, _ in bands.values()] + [1])
-    arrays = {
-        "optimum": np.array([opts[k] for k in done], dtype=np.float64).reshape(C),
-        "best_fitness": np.zeros((C, R)), "initial_best": np.zeros((C, R)),
-        "n_evals": np.zeros((C, R), np.int64), "n_nonfinite": np.zeros((C, R), np.int64),
-        "evals_by_phase": np.zeros((C, R, P), np.int64),
-        "band_iteration": np.zeros((C, K), np.int32),
-        "band": np.full((C, 4, K), np.nan, np.float32),
-        "grid_error": np.full((C, R, G), np.nan, np.float32),
-    }
+    arrays = _empty(C, R, P, K, G)
+    arrays["optimum"][:] = [opts[k] for k in done]
     for i, k in enumerate(done):
         a = cells[k][0]
         for name in PER_RUN:
@@ -383,13 +389,7 @@ def merge(archives: List[Archive]) -> Archive:
     G = max([len(g) for g in grids.values()] + [1])
     P = max(arc.arrays["evals_by_phase"].shape[2] for arc in archives)
     K = max(arc.arrays["band"].shape[2] for arc in archives)
-    arrays = {"optimum": np.zeros(C), "best_fitness": np.zeros((C, runs)),
-              "initial_best": np.zeros((C, runs)), "n_evals": np.zeros((C, runs), np.int64),
-              "n_nonfinite": np.zeros((C, runs), np.int64),
-              "evals_by_phase": np.zeros((C, runs, P), np.int64),
-              "band_iteration": np.zeros((C, K), np.int32),
-              "band": np.full((C, 4, K), np.nan, np.float32),
-              "grid_error": np.full((C, runs, G), np.nan, np.float32)}
+    arrays = _empty(C, runs, P, K, G)
     for i, cid in enumerate(order):
         arc, row = source[cid]
         for k in ("optimum",) + PER_RUN:

@@ -8,13 +8,18 @@ the three programs called in turn 7 times; prints compile time, median run time,
 speed-up over unroll 1, and whether the outputs are bit for bit those of unroll 1.
 Results: docs/benchmarks.md, "DMO and EDMO speed".
 """
-import time, functools, sys
-import jax, jax.numpy as jnp, numpy as np
+import functools
+import sys
+import time
+
+import jax
+import numpy as np
+
 jax.config.update("jax_enable_x64", True)
 import problems
 from edmo_jax import edmo
 from edmo_jax.experiments import distributed
-orig = jax.lax.scan
+orig = jax.lax.scan  # edmo_jax.core.loop looks it up when tracing
 alg = sys.argv[1]; f = int(sys.argv[2]); T = int(sys.argv[3])
 p = problems.make("cec2017", f, 30)
 cfg = edmo.preset(alg, pop_size=50, max_iters=T)

@@ -145,12 +145,17 @@ def _rotate(ax):
 
 
 def save(fig, stem: str, formats: Sequence[str] = ("png", "pdf"), dpi: int = 110) -> list:
-    """Write `fig` as `<stem>.<fmt>` for each format; returns the paths."""
+    """Write `fig` as `<stem>.<fmt>` for each format; returns the paths.
+
+    The layout is computed for the first format and kept for the others: the
+    constrained layout measures every tick label again at each draw, about a tenth
+    of a report's plotting time (docs/benchmarks.md, "Cold `edmo run`")."""
     os.makedirs(os.path.dirname(stem) or ".", exist_ok=True)
     paths = []
     for fmt in formats:
         path = f"{stem}.{fmt}"
         fig.savefig(path, dpi=dpi)
         paths.append(path)
+        fig.set_layout_engine("none")  # the axes keep the positions just computed
     plt.close(fig)
     return paths

@@ -148,8 +148,8 @@ def save(fig, stem: str, formats: Sequence[str] = ("png", "pdf"), dpi: int = 110
     """Write `fig` as `<stem>.<fmt>` for each format; returns the paths.
 
     The layout is computed for the first format and kept for the others: the
-    constrained layout measures every tick label again at each draw, about a tenth
-    of a report's plotting time (docs/benchmarks.md, "Cold `edmo run`")."""
+    constrained layout measures every tick label again at each draw (`edmo run`'s
+    report: 12.6 s against 10.9 s, docs/benchmarks.md, "Cold `edmo run`")."""
     os.makedirs(os.path.dirname(stem) or ".", exist_ok=True)
     paths = []
     for fmt in formats:

@@ -57,7 +57,7 @@ def measure(functions, iters, repeats) -> dict:
         t_runs, *t_batch = alternating([lambda: program(keys, p, cfg)]
                                        + [lambda x=x: evaluate(p, x) for x in batch.values()],
                                        repeats)
-        evals = RUNS * int(program(keys, p, cfg).n_evals[0])
+        evals = int(program(keys, p, cfg).n_evals.sum())  # the runs' own counts differ
         floors = {size: evals * t / size for size, t in zip(batch, t_batch)}
         out[fn] = dict(runs=t_runs, evals=evals, floor_15000=floors[15000],
                        floor_run_batch=floors[RUNS * cfg.n_foragers])

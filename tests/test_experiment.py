@@ -159,6 +159,33 @@ def test_shared_program_equals_separate_programs(uninterrupted, tmp_path):
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
+def test_bundle_traces_each_member_once_per_program():
+    """Every evaluation site of a step calls the bundle's switch; its members are
+    traced once per program, not once per site (a third of EDMO's tracing)."""
+    import jax
+    import jax.numpy as jnp
+
+    from problems import Problem
+
+    traced = []
+
+    def member(i):
+        def objective(params, x):
+            traced.append(i)
+            return jnp.sum((x - params) ** 2)
+        return Problem(objective=objective, params=jnp.full(3, float(i)), lower=-np.ones(3),
+                       upper=np.ones(3), dim=3)
+
+    first, second = ex.bundle([member(0), member(1)])
+    x = jnp.linspace(-1.0, 1.0, 12).reshape(4, 3)
+    two_sites = jax.jit(lambda p, x: p(x) + p(x[::-1]) + p(2.0 * x))
+    got = [np.asarray(two_sites(p, x)) for p in (first, second)]
+    assert sorted(traced) == [0, 1], traced
+    for i, g in enumerate(got):
+        f = np.sum((np.asarray(x) - i) ** 2, axis=1)
+        np.testing.assert_allclose(g, f + f[::-1] + np.sum((2.0 * np.asarray(x) - i) ** 2, axis=1))
+
+
 def test_cells_of_some_labels_first_then_the_rest(uninterrupted, tmp_path):
     """`labels=`: one call computes only the named algorithms' cells (the spec stays
     the whole sweep's), a later call the rest; the result equals one uninterrupted

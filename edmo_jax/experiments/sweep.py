@@ -394,9 +394,14 @@ def run_keys(seed: int, suite: str, function: int, dim: int, n: int,
 class _Switch:
     objectives: Tuple[Any, ...]
 
+    @functools.cached_property
+    def branches(self) -> Tuple[Callable, ...]:
+        # The same callables at every evaluation site, so JAX's trace cache
+        # (keyed on the function) traces each member once per program.
+        return tuple(functools.partial(_call_member, o, i) for i, o in enumerate(self.objectives))
+
     def __call__(self, params, x):
-        branches = [functools.partial(_call_member, o, i) for i, o in enumerate(self.objectives)]
-        return jax.lax.switch(params["index"], branches, params["members"], x)
+        return jax.lax.switch(params["index"], self.branches, params["members"], x)
 
 
 def _call_member(objective, i, members, x):
@@ -408,10 +413,13 @@ class _SwitchAxis:
     objectives: Tuple[Any, ...]
     axes: Tuple[Any, ...]  # a member's axis_objective, or None (2D evaluations)
 
+    @functools.cached_property
+    def branches(self) -> Tuple[Callable, ...]:
+        return tuple(functools.partial(_axis_member, o, a, i)
+                     for i, (o, a) in enumerate(zip(self.objectives, self.axes)))
+
     def __call__(self, params, x, delta):
-        branches = [functools.partial(_axis_member, o, a, i)
-                    for i, (o, a) in enumerate(zip(self.objectives, self.axes))]
-        return jax.lax.switch(params["index"], branches, params["members"], x, delta)
+        return jax.lax.switch(params["index"], self.branches, params["members"], x, delta)
 
 
 def _axis_member(objective, axis, i, members, x, delta):

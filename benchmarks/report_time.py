@@ -1,11 +1,12 @@
-"""Time of `report.build` (tables and PNG + PDF plots) on a results directory, with
-each figure's layout computed once for its first format (`plots.save`, today) against
-computed again for every format.
+"""Time of `report.build` (tables and PNG + PDF plots) on a results directory, today's
+`plots` against two earlier forms: each figure's layout computed again for every
+format (`relayout`), and the titles placed by matplotlib's automatic placement, which
+measures every tick label of the figure again at each draw (`auto-titles`).
 
     edmo run --out /tmp/run                  # any results directory
     python benchmarks/report_time.py /tmp/run --repeats 3
 
-The two forms are built in turn into new directories, after one untimed build of
+The forms are built in turn into new directories, after one untimed build of
 each; medians of `--repeats`.
 """
 
@@ -35,15 +36,22 @@ def _save_relayout(fig, stem, formats=("png", "pdf"), dpi=110):
     return paths
 
 
+def _auto_title(ax, text):
+    """`plots._set_title` as it was: matplotlib places the title itself."""
+    ax.set_title(text)
+
+
 @contextlib.contextmanager
 def form(name):
-    saved = plots.save
+    saved = plots.save, plots._set_title
     if name == "relayout":
-        plots.save = _save_relayout
+        plots.save, plots._set_title = _save_relayout, _auto_title
+    elif name == "auto-titles":
+        plots._set_title = _auto_title
     try:
         yield
     finally:
-        plots.save = saved
+        plots.save, plots._set_title = saved
 
 
 def build(results, name) -> float:
@@ -58,7 +66,7 @@ def main(argv=None):
     ap.add_argument("results")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
-    names = ("relayout", "once")
+    names = ("relayout", "auto-titles", "today")
     for name in names:
         build(args.results, name)
     times = {name: [] for name in names}
@@ -67,8 +75,9 @@ def main(argv=None):
             times[name].append(build(args.results, name))
     med = {name: statistics.median(t) for name, t in times.items()}
     print(f"report.build of {args.results}, median of {args.repeats}: layout for every format "
-          f"{med['relayout']:.2f} s, once per figure {med['once']:.2f} s "
-          f"({med['relayout'] / med['once']:.2f}x)")
+          f"{med['relayout']:.2f} s, layout once and titles placed by matplotlib "
+          f"{med['auto-titles']:.2f} s, today (titles at a fixed height) {med['today']:.2f} s "
+          f"({med['auto-titles'] / med['today']:.2f}x)")
 
 
 if __name__ == "__main__":

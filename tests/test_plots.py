@@ -65,3 +65,26 @@ def test_friedman_bar_and_save(tmp_path):
     assert all(os.path.getsize(p) > 1000 for p in paths)
     assert open(paths[0], "rb").read(4) == b"\x89PNG"
     assert open(paths[1], "rb").read(4) == b"%PDF"
+
+
+@pytest.mark.parametrize("draw", ["convergence_grid", "boxplot_grid", "friedman_bar"])
+def test_titles_sit_where_matplotlib_would_place_them(results, draw):
+    """The titles' fixed height (set so that a draw does not measure every tick
+    label again) is the one matplotlib's automatic placement gives these axes."""
+    import matplotlib.pyplot as plt
+
+    def figure():
+        if draw == "friedman_bar":
+            return plots.friedman_bar(["A", "B", "C"], [2.5, 1.0, 2.5])
+        return getattr(plots, draw)(results, 3)
+
+    fixed, auto = figure(), figure()
+    for ax in auto.axes:
+        ax._autotitlepos = True  # matplotlib's own placement
+    pixels = []
+    for fig in (fixed, auto):
+        fig.canvas.draw()
+        pixels.append(np.asarray(fig.canvas.buffer_rgba()).copy())
+        plt.close(fig)
+    assert all(not ax._autotitlepos for ax in fixed.axes if ax.get_visible())
+    np.testing.assert_array_equal(pixels[0], pixels[1])

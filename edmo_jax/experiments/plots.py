@@ -35,6 +35,13 @@ def _title(results, function: int, dim: int) -> str:
     return f"{results.suite.upper()} F{function}, D = {dim}"
 
 
+def _set_title(ax, text: str) -> None:
+    # y given, so matplotlib does not measure every tick label of the figure again
+    # to see whether the title must move up (nothing is drawn above these axes; the
+    # same pixels, 12-23% less drawing time: docs/benchmarks.md, "Cold `edmo run`").
+    ax.set_title(text, y=1.0)
+
+
 def _labels(results, labels, function, dim):
     labels = list(labels or results.labels)
     return [a for a in labels if results.has(a, function, dim)]
@@ -53,7 +60,7 @@ def _draw_convergence(ax, results, function: int, dim: int, x: str, labels, lege
     ax.set_yscale("log")
     ax.set_xlabel("iteration" if x == "iterations" else "function evaluations")
     ax.set_ylabel("error f - f* (median, IQR)")
-    ax.set_title(_title(results, function, dim))
+    _set_title(ax, _title(results, function, dim))
     ax.grid(True, which="major", alpha=0.3)
     if legend:
         ax.legend(fontsize="small")
@@ -98,7 +105,7 @@ def _draw_box(ax, results, function: int, dim: int, labels):
     ax.boxplot(data, tick_labels=names, showfliers=True)
     ax.set_yscale("log")
     ax.set_ylabel("final error f - f*")
-    ax.set_title(_title(results, function, dim))
+    _set_title(ax, _title(results, function, dim))
     _rotate(ax)
     ax.grid(True, axis="y", alpha=0.3)
 
@@ -132,7 +139,7 @@ def friedman_bar(labels: Sequence[str], mean_ranks: Sequence[float], title: str 
                     va="bottom", fontsize="small")
     ax.set_xlabel("algorithm")
     ax.set_ylabel("Friedman mean rank")
-    ax.set_title(title or "Friedman mean rank (lower is better)")
+    _set_title(ax, title or "Friedman mean rank (lower is better)")
     _rotate(ax)
     return fig
 

@@ -37,8 +37,9 @@ def _title(results, function: int, dim: int) -> str:
 
 def _set_title(ax, text: str) -> None:
     # y given, so matplotlib does not measure every tick label of the figure again
-    # to see whether the title must move up (nothing is drawn above these axes; the
-    # same pixels, 12-23% less drawing time: docs/benchmarks.md, "Cold `edmo run`").
+    # to see whether the title must move up (nothing is drawn above these axes: the
+    # same pixels; `edmo run`'s report 1.22x faster, docs/benchmarks.md, "Cold
+    # `edmo run`, twelfth session").
     ax.set_title(text, y=1.0)
 
 

@@ -64,6 +64,12 @@ def git(*args: str) -> str:
                           text=True).stdout.strip()
 
 
+def here_label() -> str:
+    """This checkout's short commit, with "+" when tracked files are modified."""
+    return git("rev-parse", "--short", "HEAD") + ("+" if git("status", "--porcelain",
+                                                             "--untracked-files=no") else "")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--before", required=True, help="the commit to compare with")
@@ -73,8 +79,7 @@ def main() -> None:
                     "'--runs 2 --iters 5 --algorithms DMO PSO'); the section is then not written")
     args = ap.parse_args()
     before = git("rev-parse", "--short", args.before)
-    here = git("rev-parse", "--short", "HEAD") + ("+" if git("status", "--porcelain",
-                                                             "--untracked-files=no") else "")
+    here = here_label()
     scratch = tempfile.mkdtemp(prefix="edmo-cold-")
     old = os.path.join(scratch, "before")
     git("worktree", "add", "--detach", old, before)

@@ -28,7 +28,7 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from cold_run import ROOT, git, here_label  # noqa: E402  (benchmarks/)
 
 
 def emit(protocol: str, hlo_dir: str | None, algorithms=None) -> dict:
@@ -79,11 +79,6 @@ def run_checkout(checkout: str, protocol: str, hlo_dir: str | None, algorithms=N
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
-def git(*args: str) -> str:
-    return subprocess.run(["git", "-C", ROOT, *args], check=True, capture_output=True,
-                          text=True).stdout.strip()
-
-
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", help="the commit to compare with")
@@ -107,8 +102,7 @@ def main(argv=None) -> None:
     scratch = tempfile.mkdtemp(prefix="edmo-trace-")
     old = os.path.join(scratch, "before")
     before = git("rev-parse", "--short", args.before)
-    here = git("rev-parse", "--short", "HEAD") + ("+" if git("status", "--porcelain",
-                                                             "--untracked-files=no") else "")
+    here = here_label()
     git("worktree", "add", "--detach", old, before)
     try:
         dirs = {}

@@ -4,8 +4,9 @@ side by side (issue 16: "the EDMO program at D = 30 compiles at least 2x faster"
     python benchmarks/compile_since.py --before a85f9a8             # EDMO and DMO
     python benchmarks/compile_since.py --before a85f9a8 --algorithms EDMO --repeats 5
 
-The program is a sweep cell's: `jax.jit(jax.vmap(algo.run))` over 30 runs (N = 50,
-T = 500), on CEC2017 F5 alone and on the bundle of the 29 CEC2017 functions that
+The program is a sweep cell's computation, `jax.jit(jax.vmap(algo.run))` over 30
+runs (N = 50, T = 500), returning two of a cell's outputs (the bests and the curves:
+`programs.cell_program`, which returns them all, is newer than issue 16), on CEC2017 F5 alone and on the bundle of the 29 CEC2017 functions that
 `paper-cec2017-d30` compiles, built here from names every commit since issue 16 was
 filed has (`algorithms.get`, `sweep.run_keys`, `sweep.bundle`), so both checkouts
 compile the same computation. Each (checkout, repeat) is its own process, the two
@@ -89,7 +90,7 @@ def emit(label: str, problem: str) -> dict:
     else:
         prob = sweep.bundle([problems.make("cec2017", f, D) for f in CEC2017])[CEC2017.index(5)]
     kd = sweep.run_keys(0, "cec2017", 5, D, RUNS)
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0 = time.perf_counter()
     lowered = jax.jit(program).lower(kd, prob)
     t1, c1 = time.perf_counter(), time.process_time()
     exe = lowered.compile(compiler_options=distributed.CPU_COMPILER_OPTIONS)

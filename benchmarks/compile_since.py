@@ -6,7 +6,8 @@ side by side (issue 16: "the EDMO program at D = 30 compiles at least 2x faster"
 
 The program is a sweep cell's computation, `jax.jit(jax.vmap(algo.run))` over 30
 runs (N = 50, T = 500), returning two of a cell's outputs (the bests and the curves:
-`programs.cell_program`, which returns them all, is newer than issue 16), on CEC2017 F5 alone and on the bundle of the 29 CEC2017 functions that
+`programs.cell_program`, which returns them all, is newer than issue 16), on
+CEC2017 F5 alone and on the bundle of the 29 CEC2017 functions that
 `paper-cec2017-d30` compiles, built here from names every commit since issue 16 was
 filed has (`algorithms.get`, `sweep.run_keys`, `sweep.bundle`), so both checkouts
 compile the same computation. Each (checkout, repeat) is its own process, the two

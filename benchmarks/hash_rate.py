@@ -47,6 +47,7 @@ runs of tests/reference_runs.py (D = 10) differ between the two.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import math
 import os
@@ -162,13 +163,20 @@ def _hash_once(key, shape, once_max=ONCE_MAX):
 _REAL_HASH = rng._hash_counters
 
 
-def _traced(hash_fn, make):
-    """make() with `rng._hash_counters` replaced by hash_fn while it traces."""
+@contextlib.contextmanager
+def hash_replaced(hash_fn):
+    """`rng._hash_counters` replaced by hash_fn while the programs are traced."""
     rng._hash_counters = hash_fn
     try:
-        return make()
+        yield
     finally:
         rng._hash_counters = _REAL_HASH
+
+
+def _traced(hash_fn, make):
+    """make() with `rng._hash_counters` replaced by hash_fn while it traces."""
+    with hash_replaced(hash_fn):
+        return make()
 
 
 def ab_once(label, function, iters, repeats, once=_hash_once) -> str:

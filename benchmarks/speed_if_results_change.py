@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import functools
+import sys
 import time
 
 import jax
@@ -107,7 +108,8 @@ def main(argv=None) -> None:
     ap.add_argument("--functions", nargs="+", type=int, default=[5, 10, 21])
     ap.add_argument("--iters", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=7)
-    args = ap.parse_args(argv)
+    given = list(sys.argv[1:] if argv is None else argv)
+    args = ap.parse_args(given)
     print("| algorithm | function | form | lowering + compile (s) | 30 runs (s) | speed-up "
           "| issue 16's measure | bit for bit |")
     print("|---|---|---|---:|---:|---:|---|---|")
@@ -118,7 +120,7 @@ def main(argv=None) -> None:
     print(f"\nCEC2017, D = {DIM}, N = {POP}, {RUNS} vmapped runs, T' = {args.iters}, float64, "
           f"{jax.default_backend()}, jax {jax.__version__}; run times: medians of "
           f"{args.repeats} alternating calls; compile: once per program. "
-          "`python benchmarks/speed_if_results_change.py`")
+          f"`{' '.join(['python benchmarks/speed_if_results_change.py'] + given)}`")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
 """CEC suites: optimum = bias, structured axis perturbations = generic path, NaN in ->
 NaN out, for every function and dimension; registry errors; withdrawn F2.
 
-One compiled program per (function, dimension) evaluates all the checks at once.
+One compiled program per (function, dimension) evaluates all the checks at once,
+compiled cheaply (fast_compile.py): the checks hold to 1e-9 and 1e-12 relative, not
+to the last bit.
 """
 
 import jax
@@ -9,6 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 import problems
 from problems.cec import cec2020
 from problems.core import generic_axis_perturbations
@@ -18,7 +21,7 @@ ALL = [("cec2017", f) for f in problems.functions("cec2017")] + [
 ]
 
 
-@jax.jit
+@fast_compile.jit
 def _all_paths(problem, x, delta):
     f = problem(x)
     fp, fm = problem.axis_perturbations(x, delta)

@@ -4,8 +4,8 @@ algorithm runs two paired keys from a given population and from a random start o
 a shifted sphere, and from a random start on the same objective made all-NaN.
 
 The per-algorithm tests take the module-scoped fixture `runs`, so pytest runs them
-grouped by algorithm (also under xdist, which hands out consecutive tests) and each
-program is compiled once."""
+grouped by algorithm and each program is compiled once, cheaply (fast_compile.py:
+its tests compare values within the one program, and counts)."""
 
 from typing import NamedTuple
 
@@ -15,6 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 import problems
 from reference_runs import small_pop
 from edmo_jax import algorithms, edmo
@@ -81,7 +82,8 @@ def paired_runs(name) -> Runs:
         return warm, rand
 
     nan = np.repeat([False, True], len(KEYS))
-    (warm, warm_info), (rand, rand_info) = jax.jit(program)(KEYS, good_populations(config), nan)
+    (warm, warm_info), (rand, rand_info) = fast_compile.jit(program)(
+        KEYS, good_populations(config), nan)
     finite, all_nan = (jax.tree.map(lambda a, s=s: a[s], rand)
                        for s in (slice(0, len(KEYS)), slice(len(KEYS), None)))
     return Runs(name, warm, warm_info, finite, jax.tree.map(lambda a: a[:len(KEYS)], rand_info),

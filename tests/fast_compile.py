@@ -1,0 +1,31 @@
+"""`jit`: `jax.jit` with XLA's cheapest CPU compilation, for the tests whose
+assertions hold whatever the last bits of a value are.
+
+Most of the suite's time is XLA compiling small programs that then run for
+milliseconds. Without LLVM's optimisation (`xla_backend_optimization_level=0`) and
+with XLA's elemental emitters instead of its MLIR fusion emitters, the programs of
+tests/test_trace_warmstart.py and tests/test_cec_properties.py compile about 1.5-2x
+faster (docs/testing.md, "The suite's time"). They round some elementwise functions
+otherwise (docs/benchmarks.md, "Per-compilation options"), so this is for
+tests that check a property within a tolerance, or counts, shapes and bounds, inside
+one program. A test that compares a program with stored values
+(tests/test_regression.py) or with another program bit for bit (vmap against a loop,
+sharded against one device, traced against plain) compiles as the library does:
+plain `jax.jit`, or the sweep's options.
+
+Per-compilation options, not a global flag: nothing else in the process changes.
+Not a test module (pytest collects test_*.py only).
+"""
+
+import functools
+
+import jax
+
+OPTIONS = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+
+
+def jit(fn=None, **kwargs):
+    """`jax.jit(fn, **kwargs)` compiled with `OPTIONS`; also a decorator."""
+    if fn is None:
+        return functools.partial(jit, **kwargs)
+    return jax.jit(fn, compiler_options=OPTIONS, **kwargs)

@@ -4,7 +4,8 @@ The objective here counts the rows it is really asked to evaluate (a host callba
 and the expected count of every phase is derived from the configuration or from a
 probability the test imposes, never from `Info`. Masked lanes (DQTOS jumps that do
 not trigger, babysitters that are not due) are computed by a fixed-shape program but
-must not be charged; everything else that is computed must be.
+must not be charged; everything else that is computed must be. Counts hold whatever
+the last bits, so the programs compile cheaply (fast_compile.py).
 """
 
 import math
@@ -15,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 import problems
 from edmo_jax import edmo
 from edmo_jax.baselines import de, lshade
@@ -63,7 +65,7 @@ def test_every_phase_counts_what_the_objective_evaluates(name, gradient, exchang
     problem = counter.problem if gradient == "fd" else _flat(d)
     cfg = edmo.preset(name, pop_size=n_pop, max_iters=t, exchange_factor=exchange_factor,
                       gradient=gradient)
-    res = jax.jit(edmo.run)(jax.random.key(0), problem, cfg)
+    res = fast_compile.jit(edmo.run)(jax.random.key(0), problem, cfg)
     counts = loop.phase_counts(res, edmo.PHASES)
     n, bs, m = cfg.n_foragers, cfg.babysitters, olobl.n_rows(d)
     relocate = 0 if cfg.matlab_defects else n  # DMOA.m never evaluates the move (Eq. 5-8)
@@ -94,7 +96,7 @@ def test_dqtos_charges_exactly_the_triggered_jumps(monkeypatch):
     monkeypatch.setattr(dqtos, "tunnelling_probability",
                         lambda v, gamma, energy=None: (jnp.arange(v.shape[0]) % 2 == 0).astype(v.dtype))
     # a fresh function, so that no program traced before the patch is reused
-    res = jax.jit(lambda key, problem: edmo.run(key, problem, cfg))(jax.random.key(1), p)
+    res = fast_compile.jit(lambda key, problem: edmo.run(key, problem, cfg))(jax.random.key(1), p)
     assert int(res.evals_by_phase[edmo.DQTOS]) == math.ceil(n / 2) * t
 
 
@@ -104,7 +106,7 @@ def test_evaluation_budget_with_autodiff_gradients_is_exact():
     budget = 501
     cfg = edmo.preset("BDMO", pop_size=10, max_iters=10**6, max_evals=budget,
                       gradient="autodiff")
-    res = jax.jit(edmo.run)(jax.random.key(2), p, cfg)
+    res = fast_compile.jit(edmo.run)(jax.random.key(2), p, cfg)
     assert int(res.n_evals) == budget == int(res.evals[-1])
     done = int(np.argmax(np.asarray(res.evals) == budget))
     assert done >= len(res.evals) - 2  # the scan is not much longer than the budget
@@ -186,7 +188,8 @@ def _lshade_states(problem, cfg, key):
 
     state = lshade.init(k_init, problem, cfg)
     n_gens = lshade.n_iterations(problem, cfg)
-    return jax.jit(lambda s, ks: jax.lax.scan(body, s, ks))(state, jax.random.split(k_loop, n_gens))
+    return fast_compile.jit(lambda s, ks: jax.lax.scan(body, s, ks))(
+        state, jax.random.split(k_loop, n_gens))
 
 
 @pytest.mark.parametrize("budget", [dict(max_iters=3), dict(max_iters=10**6, max_evals=60)])
@@ -217,5 +220,6 @@ def test_lshade_population_and_archive_shrink(budget):
 
 def test_de_charges_what_the_objective_evaluates():
     counter = RowCounter(3)
-    res = jax.jit(de.run)(jax.random.key(0), counter.problem, de.Config(pop_size=6, max_iters=5))
+    res = fast_compile.jit(de.run)(jax.random.key(0), counter.problem,
+                                   de.Config(pop_size=6, max_iters=5))
     assert counter.rows == int(res.n_evals) == 6 + 6 * 5

@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 import problems
 from edmo_jax import algorithms
 from edmo_jax.core import loop
@@ -121,7 +122,7 @@ def test_eval_budget_exact_and_flat(name):
     m = _mod(name)
     budget = 20 * POP + 7  # not a multiple of anything the algorithms do
     config = m.Config(pop_size=POP, max_iters=ITERS, max_evals=budget)
-    res = jax.jit(m.run)(jax.random.key(3), PROBLEM, config)
+    res = fast_compile.jit(m.run)(jax.random.key(3), PROBLEM, config)
     assert int(res.n_evals) == budget
     evals, curve = np.asarray(res.evals), np.asarray(res.curve)
     assert evals[-1] == budget

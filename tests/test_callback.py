@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 import problems
 from reference_runs import small_pop
 from edmo_jax import algorithms, edmo
@@ -107,7 +108,8 @@ def test_every_baseline_runs_a_host_objective_under_jit_and_vmap(name):
     algo = algorithms.get(name)
     config = algo.config(pop_size=small_pop(name, 8), max_iters=3)
     keys = jax.random.split(jax.random.key(2), 2)
-    res = jax.jit(jax.vmap(algo.run, in_axes=(0, None, None)))(keys, SPHERE_HOST, config)
+    res = fast_compile.jit(jax.vmap(algo.run, in_axes=(0, None, None)))(
+        keys, SPHERE_HOST, config)
     chex.assert_tree_all_finite(res.best_fitness)
     assert np.all(res.n_evals > 0) and np.all(np.abs(res.best_position) <= 1.0)
     f = _sphere_numpy(np.asarray(res.best_position))

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
+import fast_compile
 from problems.core import Problem
 from edmo_jax.baselines import gwca, ipo, jso, lshade, msma, oma
 
@@ -45,7 +46,7 @@ _FNS = {}
 
 def _batch(module):
     if module not in _FNS:
-        _FNS[module] = jax.jit(jax.vmap(module.run, in_axes=(0, None, None)))
+        _FNS[module] = fast_compile.jit(jax.vmap(module.run, in_axes=(0, None, None)))
     return _FNS[module]
 
 
@@ -141,7 +142,7 @@ def test_reference_modes_vmap_equals_single_runs(module, options):
     (the defaults: test_baselines.py)."""
     config = _tiny_config(module, options)
     batch = _batch(module)(KEYS, TINY, config)
-    one = jax.jit(module.run)
+    one = fast_compile.jit(module.run)
     for i in range(len(KEYS)):
         single = one(KEYS[i], TINY, config)
         for field in ("best_fitness", "curve", "evals", "n_evals", "evals_by_phase"):
@@ -174,7 +175,7 @@ def test_msma_counts_every_evaluation(reference):
     config = msma.Config(pop_size=n, max_iters=30, local_period=7, local_max_evals=120,
                          reference_defects=reference)
 
-    @jax.jit
+    @fast_compile.jit
     def trace(key):
         k0, k1 = jax.random.split(key)
 

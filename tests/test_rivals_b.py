@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 from edmo_jax import algorithms
 from edmo_jax.baselines import bdmsao, iao, qana, smo
 from problems.core import Problem
@@ -71,7 +72,7 @@ def _runs(name, problem, **options):
     key = (name, tuple(sorted(options.items())))
     if key not in _CACHE:
         config = m.Config(pop_size=POP, max_evals=BUDGET, **options)
-        _CACHE[key] = (config, jax.jit(jax.vmap(m.run, in_axes=(0, None, None))))
+        _CACHE[key] = (config, fast_compile.jit(jax.vmap(m.run, in_axes=(0, None, None))))
     config, fn = _CACHE[key]
     return config, fn(KEYS, problem, config)
 
@@ -373,7 +374,7 @@ def test_bdmsao_metropolis_and_cooling():
 def test_reference_options_run_and_count(name):
     m = MODULES[name]
     config = m.Config(pop_size=POP, max_iters=100, matlab_defects=True)
-    res = jax.jit(m.run)(KEYS[0], SPHERE, config)
+    res = fast_compile.jit(m.run)(KEYS[0], SPHERE, config)
     assert int(res.n_nonfinite) == 0
     assert float(res.best_fitness) < 0.1 * float(res.initial_best)
     expected = {"qana": POP * 101, "smo": POP * 101, "iao": 4 * POP * 100}[name]

@@ -24,6 +24,12 @@ import jax
 OPTIONS = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
 
 
+def xla_flags() -> str:
+    """`OPTIONS` as `XLA_FLAGS` for a subprocess (a notebook's kernel, a worker),
+    where the test cannot pass per-compilation options."""
+    return " ".join(f"--{name}={str(value).lower()}" for name, value in OPTIONS.items())
+
+
 def jit(fn=None, **kwargs):
     """`jax.jit(fn, **kwargs)` compiled with `OPTIONS`; also a decorator."""
     if fn is None:

@@ -6,10 +6,10 @@ One test per notebook, so pytest-xdist spreads them over the workers.
 
 The kernel is this interpreter (a temporary kernel spec, so a `python3` kernel
 installed elsewhere cannot substitute another Python). Compilation dominates the
-notebooks' time, so the kernel gets XLA's lowest backend optimisation level
-(`--xla_backend_optimization_level=0`, about 3x faster compiles on CPU, slower
-but still tiny runs); results may differ from a default run in the last digits,
-and the notebooks' checks hold either way. EDMO_NOTEBOOK_TIMEOUT overrides the
+notebooks' time, so the kernel compiles as fast_compile.py does (`XLA_FLAGS`: XLA's
+lowest backend optimisation level and its elemental emitters; slower but still tiny
+runs); results may differ from a default run in the last digits, and the notebooks'
+checks hold either way. EDMO_NOTEBOOK_TIMEOUT overrides the
 limit (seconds per notebook, default 120).
 """
 
@@ -20,6 +20,8 @@ import sys
 import time
 
 import pytest
+
+import fast_compile
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -42,7 +44,7 @@ def kernel_env(tmp_path, monkeypatch):
     monkeypatch.setenv("EDMO_NOTEBOOK_SMOKE", "1")
     flags = os.environ.get("XLA_FLAGS", "")
     if "xla_backend_optimization_level" not in flags:
-        monkeypatch.setenv("XLA_FLAGS", (flags + " --xla_backend_optimization_level=0").strip())
+        monkeypatch.setenv("XLA_FLAGS", (flags + " " + fast_compile.xla_flags()).strip())
     monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return tmp_path
 

@@ -3,9 +3,9 @@ assertions hold whatever the last bits of a value are.
 
 Most of the suite's time is XLA compiling small programs that then run for
 milliseconds. Without LLVM's optimisation (`xla_backend_optimization_level=0`) and
-with XLA's elemental emitters instead of its MLIR fusion emitters, the programs of
-tests/test_trace_warmstart.py and tests/test_cec_properties.py compile about 1.5-2x
-faster (docs/testing.md, "The suite's time"). They round some elementwise functions
+with XLA's elemental emitters instead of its MLIR fusion emitters, EDMO's program of
+tests/test_trace_warmstart.py compiles in 6.5 s instead of 11.3 s, and the suite
+takes two thirds of its time (docs/testing.md, "The suite's time"). They round some elementwise functions
 otherwise (docs/benchmarks.md, "Per-compilation options"), so this is for
 tests that check a property within a tolerance, or counts, shapes and bounds, inside
 one program. A test that compares a program with stored values

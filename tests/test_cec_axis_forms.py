@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 from problems.cec import axis_forms as AF
 from problems.cec import basic as B
 
@@ -51,7 +52,8 @@ def _check(got, want, where, mag=None, atol=0.0):
     assert np.all(err <= tol), (where, (err / np.abs(want)).max(), (err / tol).max())
 
 
-_forms = jax.jit(lambda name, z, t: AF.FORMS[name](z, t), static_argnums=0)
+# checked to 1e-12 relative, not to the last bit: compiled cheaply
+_forms = fast_compile.jit(lambda name, z, t: AF.FORMS[name](z, t), static_argnums=0)
 
 
 @pytest.mark.parametrize("name", sorted(AF.FORMS))

@@ -13,13 +13,14 @@ import jax
 import numpy as np
 import pytest
 
+import fast_compile
 import problems
 from problems.cec import cec2020
 
 CASES = json.loads((Path(__file__).parent / "data" / "cec_reference.json").read_text())
 
 
-@jax.jit
+@fast_compile.jit  # to 1e-9 of the C code, not to the last bit
 def _evaluate(problem, x):
     return problem(x)
 

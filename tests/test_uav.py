@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import fast_compile
 import problems
 import problems.uav as uav
 from problems.core import generic_axis_perturbations
@@ -151,7 +152,7 @@ def test_jit_vmap_grad(problem):
     f = jax.jit(lambda pr, x: pr(x))(problem, X)
     f0 = jax.jit(problem.objective)(problem.params, X[5])
     np.testing.assert_allclose(f[5], f0, rtol=1e-12)
-    grad = jax.jit(jax.vmap(jax.grad(problem.objective, argnums=1), in_axes=(None, 0)))
+    grad = fast_compile.jit(jax.vmap(jax.grad(problem.objective, argnums=1), in_axes=(None, 0)))
     g = grad(problem.params, X)
     assert g.shape == X.shape and bool(jnp.all(jnp.isfinite(g)))
     assert bool(jnp.any(g != 0))
@@ -161,10 +162,10 @@ def test_gradient_matches_finite_differences():
     p = uav.make("paper", peaks=())
     x = jnp.asarray(_detour(p, 5.0, [6, 7, 8]))  # feasible, smooth there
     assert bool(uav.terms(p, x)["feasible"])
-    g = jax.jit(jax.grad(p.objective, argnums=1))(p.params, x)
+    g = fast_compile.jit(jax.grad(p.objective, argnums=1))(p.params, x)
     h = 1e-6
     E = h * jnp.eye(p.dim)
-    f = jax.jit(jax.vmap(p.objective, in_axes=(None, 0)))
+    f = fast_compile.jit(jax.vmap(p.objective, in_axes=(None, 0)))
     fd = (f(p.params, x + E) - f(p.params, x - E)) / (2 * h)
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-9)
 
@@ -176,8 +177,8 @@ def test_axis_objective_matches_generic(height):
     X = _sample(p, 40, seed=2)
     X = jnp.concatenate([X, jnp.asarray(uav.straight_line(p))[None], jnp.asarray(_detour(p, 5.0, [2, 3]))[None]])
     delta = 0.01 * (p.upper - p.lower)
-    fp, fm = jax.jit(lambda pr, X: pr.axis_perturbations(X, delta))(p, X)
-    gp, gm = jax.jit(lambda pr, X: generic_axis_perturbations(pr, X, delta))(p, X)
+    fp, fm = fast_compile.jit(lambda pr, X: pr.axis_perturbations(X, delta))(p, X)
+    gp, gm = fast_compile.jit(lambda pr, X: generic_axis_perturbations(pr, X, delta))(p, X)
     np.testing.assert_allclose(fp, gp, rtol=1e-12)
     np.testing.assert_allclose(fm, gm, rtol=1e-12)
     base = float(p.params["penalty_base"])

@@ -71,14 +71,16 @@ def test_one_host_call_per_batch():
 
 
 def test_a_vmapped_run_makes_the_same_host_calls_as_one_run():
-    """EDMO over 1 and 4 runs: the same number of host calls, each 4x the rows, far
-    fewer calls than evaluations."""
+    """EDMO over 1 and 4 runs: the same host calls, each 4x the rows, far fewer calls
+    than evaluations. Compared as multisets: XLA may run two calls that do not depend
+    on each other (the initial population's and OLOBL's on it) in either order, and
+    did so once in a full suite run."""
     shapes = {}
     for runs in (1, 4):
         HOST_F5.calls.clear()
         res = BATCH(jax.random.split(jax.random.key(0), runs), HOST, EDMO_CONFIG)
         shapes[runs] = list(HOST_F5.calls)
-    assert [(4 * r, d) for r, d in shapes[1]] == shapes[4]
+    assert sorted((4 * r, d) for r, d in shapes[1]) == sorted(shapes[4])
     assert len(shapes[1]) < int(res.n_evals[0]) / EDMO_CONFIG.n_foragers
     assert sum(r for r, _ in shapes[1]) >= int(res.n_evals[0])  # every evaluation made
 

@@ -4,14 +4,14 @@ assertions hold whatever the last bits of a value are.
 Most of the suite's time is XLA compiling small programs that then run for
 milliseconds. Without LLVM's optimisation (`xla_backend_optimization_level=0`) and
 with XLA's elemental emitters instead of its MLIR fusion emitters, EDMO's program of
-tests/test_trace_warmstart.py compiles in 6.5 s instead of 11.3 s, and the suite
-takes two thirds of its time (docs/testing.md, "The suite's time"). They round some elementwise functions
-otherwise (docs/benchmarks.md, "Per-compilation options"), so this is for
-tests that check a property within a tolerance, or counts, shapes and bounds, inside
-one program. A test that compares a program with stored values
-(tests/test_regression.py) or with another program bit for bit (vmap against a loop,
-sharded against one device, traced against plain) compiles as the library does:
-plain `jax.jit`, or the sweep's options.
+tests/test_trace_warmstart.py compiles in 6.5 s instead of 11.3 s, and the whole
+suite took 13 instead of 20 minutes (docs/testing.md, "The suite's time"). These
+options round some elementwise functions otherwise (docs/benchmarks.md,
+"Per-compilation options"), so this is for tests that check a property within a
+tolerance, or counts, shapes and bounds, inside one program. A test that compares
+a program with stored values (tests/test_regression.py) or with another program
+(vmap against a loop, sharded against one device, traced against plain) compiles
+as the library does: plain `jax.jit`, or the sweep's options.
 
 Per-compilation options, not a global flag: nothing else in the process changes.
 Not a test module (pytest collects test_*.py only).
@@ -25,8 +25,8 @@ OPTIONS = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": F
 
 
 def xla_flags() -> str:
-    """`OPTIONS` as `XLA_FLAGS` for a subprocess (a notebook's kernel, a worker),
-    where the test cannot pass per-compilation options."""
+    """`OPTIONS` as `XLA_FLAGS` for a subprocess (a notebook's kernel, the float32
+    smoke's interpreter), where the test cannot pass per-compilation options."""
     return " ".join(f"--{name}={str(value).lower()}" for name, value in OPTIONS.items())
 
 

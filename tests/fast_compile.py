@@ -21,7 +21,23 @@ import functools
 
 import jax
 
-OPTIONS = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+WANTED = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+
+
+def _accepted(options: dict) -> dict:
+    """The options this jaxlib knows: XLA refuses a program with an option it does not
+    know, and aborts the process on such an `XLA_FLAGS` entry; a jaxlib that drops
+    one then compiles these tests as before instead of failing them."""
+    def known(name, value):
+        try:
+            jax.jit(lambda x: x + 1, compiler_options={name: value}).lower(1.0).compile()
+            return True
+        except Exception:  # XlaRuntimeError; its type moved between jaxlib versions
+            return False
+    return {name: value for name, value in options.items() if known(name, value)}
+
+
+OPTIONS = _accepted(WANTED)
 
 
 def xla_flags() -> str:

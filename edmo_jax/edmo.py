@@ -169,8 +169,8 @@ _LEAVES = ("peep", "v0", "gamma", "tau_fraction", "i_max", "alpha_min", "alpha_m
 configs.register(Config, _LEAVES)
 
 
-# Every non-budget field of EDMO as it was before issue 14's readings were chosen
-# (commit ee2e7d0), so that results made then compare with new ones.
+# EDMO-v0.1: every non-budget field as first chosen, before the readings study
+# (docs/algorithm.md), so that results made with those readings compare with new ones.
 V0_1 = dict(olobl=True, dqtos=True, bdfss=True, babysitters=3, exchange_factor=0.6,
             gradient="fd", boundary="clip", matlab_defects=False, phototaxis_phi="symmetric",
             gradient_term="scaled", alpha_term="scaled", olobl_init=False,
@@ -193,7 +193,7 @@ PRESETS = {
 
 
 def preset(name: str, **overrides) -> Config:
-    """A named variant: EDMO, EDMO-v0.1 (every reading as before issue 14), DMO,
+    """A named variant: EDMO, EDMO-v0.1 (every reading as first chosen), DMO,
     DMO-MATLAB, the single-strategy ablations LDMO (OLOBL), DDMO (DQTOS), BDMO
     (BDFSS) and the pairs LDDMO, LBDMO, DBDMO."""
     if name not in PRESETS:

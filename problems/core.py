@@ -273,13 +273,10 @@ def from_callback(
     and vectorised over rows. The problem is not differentiable (`jax.grad` cannot
     see through a host call): EDMO with `gradient="autodiff"` and GD-Adam refuse it.
 
-    Speed (measured, `python benchmarks/callback_speed.py --repeats 9`, CEC2017 F5 at
-    D = 10 in NumPy, 30 vmapped runs, N = 50, T = 100, float64, a shared 2-core
-    CPU): a DMO run took 1.6x the time of the same run on the JAX objective (one
-    host call per evaluation site and iteration); an EDMO run 7.9x, 4.7x against
-    the JAX objective on the generic stencils, since the CEC problems' structured
-    BDFSS stencils (`axis_objective`) have no host counterpart. See
-    docs/benchmarks.md, "Host objectives".
+    Speed: one host call per evaluation site and iteration, and the structured BDFSS
+    stencils of the CEC problems (`axis_objective`) have no host counterpart, so a
+    run is slower than on a JAX objective; docs/benchmarks.md, "Host objectives",
+    gives the measured ratios.
     """
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)

@@ -2,10 +2,8 @@
 
 On CPU, JAX lowers the threefry hash as a `fori_loop` of five 4-round blocks. The
 loop keeps every draw's state in memory between separate kernels, and it makes
-programs slower to compile: a draw of 1410 float64 uniforms (one (47, 30)
-population move) costs 15.9 us against 5.6 us for the same hash written out, and
-compiling 30 vmapped EDMO runs takes 7.0 s against 5.0 s (benchmarks/rng_speed.py,
-docs/benchmarks.md "Random draws").
+draws slower to run and programs slower to compile than the same hash written out
+(measured in docs/benchmarks.md).
 
 `unrolled(key)` re-wraps a threefry key in a PRNG implementation whose hash is
 the same 20 rounds, unrolled, with JAX's own counter layout (the
@@ -14,9 +12,7 @@ gives exactly the numbers it gives for the original key; tests/test_rng.py check
 this for every sampler the project uses. Seeding and `fold_in` are JAX's own.
 A whole run agrees with the run on JAX's threefry to rounding, not always bit for
 bit: the programs differ, and XLA may fuse the arithmetic around the draws
-differently (1 ulp after the first iteration of 30 DMO runs on CEC2017 F5; on the
-CEC2017 D = 10 sweep every EDMO run was bitwise equal, 132 of 870 DMO runs were;
-benchmarks/rng_results_ab.py).
+differently (a last-bit difference can appear after the first iteration).
 Keys of other implementations (rbg, philox) and the non-partitionable layout are
 returned unchanged. `loop.run_scan` applies it, so every algorithm gets it.
 """

@@ -80,7 +80,7 @@ def _computed_once(*features):
 
     A feature used by several terms (`cos(phase) * a^2`, `cos(phase) * a`, ...) would
     otherwise have its `cos` fused into, and recomputed by, each consumer (on CPU also
-    unvectorised inside the stacking copies): 2x slower for Levy. The barrier XLA offers
+    unvectorised inside the stacking copies), which makes Levy markedly slower. The barrier XLA offers
     (`lax.optimization_barrier`) is removed before fusion on CPU.
     """
     n = features[0].shape[-1]
@@ -272,7 +272,7 @@ def griewank(z, T):
     ca, sa = jnp.cos(a), jnp.sin(a)
     cb, sb = jnp.cos(b), jnp.sin(b)
     plus = minus = jnp.ones(T.shape[:-1], z.dtype)
-    for i in range(n):  # unrolled: XLA's CPU product reduction is ~20x slower here
+    for i in range(n):  # unrolled: XLA's CPU product reduction is much slower here
         even, odd = ca[i] * cb[:, i], sa[i] * sb[:, i]
         plus, minus = plus * (even - odd), minus * (even + odd)
     return 1.0 + quad(z, T).pm() / 4000.0 - jnp.concatenate([plus, minus])

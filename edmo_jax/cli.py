@@ -37,16 +37,14 @@ import time
 from typing import Optional, Sequence
 
 DEFAULT_OUT = "edmo-report"
-DEFAULT_CACHE = os.path.join(os.path.expanduser("~"), ".cache", "edmo-jax")
-
 
 def _common(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("JAX")
     g.add_argument("--float32", action="store_true",
                    help="compute in float32 (default: float64, jax_enable_x64)")
     g.add_argument("--cache-dir", default=None,
-                   help=f"persistent compilation cache directory (default {DEFAULT_CACHE}, "
-                        "or $EDMO_CACHE_DIR)")
+                   help="persistent compilation cache directory (default "
+                        "$EDMO_COMPILE_CACHE, else ~/.cache/edmo-jax; 'off' for none)")
     g.add_argument("--no-compile-cache", action="store_true",
                    help="do not use JAX's persistent compilation cache")
 
@@ -208,9 +206,10 @@ def setup_jax(args) -> None:
     """x64 and the persistent compilation cache (the CLI's choices, not the library's)."""
     import jax
     jax.config.update("jax_enable_x64", not getattr(args, "float32", False))
-    if not getattr(args, "no_compile_cache", False):
-        cache = getattr(args, "cache_dir", None) or os.environ.get("EDMO_CACHE_DIR") or \
-            DEFAULT_CACHE
+    from edmo_jax.experiments.programs import compile_cache_dir
+    cache = None if getattr(args, "no_compile_cache", False) else \
+        compile_cache_dir(getattr(args, "cache_dir", None))
+    if cache is not None:
         os.makedirs(cache, exist_ok=True)
         jax.config.update("jax_compilation_cache_dir", cache)
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)

@@ -147,26 +147,35 @@ COMPILE_CACHE_ENV = "EDMO_COMPILE_CACHE"  # "0"/"off": no cache; a path: its dir
 DEFAULT_COMPILE_CACHE = os.path.join(os.path.expanduser("~"), ".cache", "edmo-jax")
 
 
+def compile_cache_dir(setting=None):
+    """The persistent compilation cache's directory, or None for no cache.
+
+    `setting`: None (`$EDMO_COMPILE_CACHE`, else ~/.cache/edmo-jax), True (the
+    default directory), False or "0"/"off"/"false"/"no" (no cache), or a directory.
+    The one reading of the setting, for the CLI and for `compile_cache`."""
+    if setting is None:
+        setting = os.environ.get(COMPILE_CACHE_ENV, "").strip() or None
+    if setting is False or (isinstance(setting, str) and
+                            setting.lower() in ("0", "off", "false", "no")):
+        return None
+    return DEFAULT_COMPILE_CACHE if setting in (None, True) else str(setting)
+
+
 @contextlib.contextmanager
 def compile_cache(setting=None):
     """JAX's persistent compilation cache while a sweep runs, so that a second
     process (a resumed sweep, a notebook restarted, another worker) loads the
-    programs instead of compiling them again (about 5 s each for EDMO at D = 30).
+    programs instead of compiling them again.
 
-    `setting`: None (default: `$EDMO_COMPILE_CACHE`, else ~/.cache/edmo-jax),
-    False or "0"/"off" (no cache), or a directory. A cache the user configured
+    `setting`: as `compile_cache_dir` reads it. A cache the user configured
     (`jax_compilation_cache_dir` set, as the CLI does) is used as it is. Otherwise
     the directory is set on entry and JAX's configuration is restored on exit:
     nothing global changes on import or after the sweep."""
-    if setting is None:
-        setting = os.environ.get(COMPILE_CACHE_ENV, "").strip() or None
-    off = setting is False or (isinstance(setting, str) and
-                               setting.lower() in ("0", "off", "false", "no"))
-    if off or jax.config.jax_compilation_cache_dir:
+    path = compile_cache_dir(setting)
+    if path is None or jax.config.jax_compilation_cache_dir:
         yield jax.config.jax_compilation_cache_dir or None
         return
     from jax.experimental.compilation_cache import compilation_cache as jax_cache
-    path = DEFAULT_COMPILE_CACHE if setting in (None, True) else str(setting)
     os.makedirs(path, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", path)
     jax_cache.reset_cache()  # a cache found unset by an earlier compilation is read again

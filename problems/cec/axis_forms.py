@@ -185,14 +185,14 @@ def weierstrass(z, T):
     frequency `c_j = 2 pi 3^j` (j = 0..20), all in one contraction; `a_j` go into the
     (shared) tables."""
     n = z.shape[-1]
-    a = jnp.asarray(np.array(B._W_A), z.dtype)[:, None, None]
-    c = jnp.asarray(np.array(B._W_C), z.dtype)
+    a = jnp.asarray(np.array(B.WEIERSTRASS_A), z.dtype)[:, None, None]
+    c = jnp.asarray(np.array(B.WEIERSTRASS_C), z.dtype)
     phase = c[:, None] * (z + 0.5)[None, :]  # (21, n), as basic.py's c * (z + 0.5)
     ct = c[:, None, None] * T[None]  # (21, K, n)
     feats_c, feats_s = jnp.cos(phase), jnp.sin(phase)
     even = jnp.einsum("jki,ji->k", a * jnp.cos(ct), feats_c)
     odd = -jnp.einsum("jki,ji->k", a * jnp.sin(ct), feats_s)
-    return Stat(even, odd).pm() - n * B._W_SUM2
+    return Stat(even, odd).pm() - n * B.WEIERSTRASS_SUM2
 
 
 def rosenbrock(z, T):
@@ -312,7 +312,7 @@ def schaffer_f7_diag(y, steps):
 FORMS: Dict[str, Callable[[jax.Array, jax.Array], jax.Array]] = {
     "bent_cigar": _weighted_sphere(_bent_cigar_coef),
     "discus": _weighted_sphere(_discus_coef),
-    "ellips": _weighted_sphere(B._ellips_coef),
+    "ellips": _weighted_sphere(B.ellips_coef),
     "zakharov": zakharov,
     "rastrigin": rastrigin,
     "step_rastrigin": rastrigin,  # basic.step_rastrigin is rastrigin

@@ -207,7 +207,7 @@ def schwefel(z):
     return jnp.sum(terms, axis=-1) + 4.189828872724338e002 * n
 
 
-def _ellips_coef(n: int) -> np.ndarray:
+def ellips_coef(n: int) -> np.ndarray:
     if n == 1:  # 6.0*0/(nx-1) is 0/0 in the C code
         return np.array([np.nan])
     return np.array([10.0 ** (6.0 * i / (n - 1)) for i in range(n)])
@@ -215,7 +215,7 @@ def _ellips_coef(n: int) -> np.ndarray:
 
 def ellips(z):
     """High-conditioned elliptic: sum 10^(6 i/(n-1)) z_i^2 (NaN for n = 1, as in C)."""
-    c = jnp.asarray(_ellips_coef(_n(z)), z.dtype)
+    c = jnp.asarray(ellips_coef(_n(z)), z.dtype)
     return jnp.sum(c * z * z, axis=-1)
 
 
@@ -238,11 +238,11 @@ def ackley_from(n: int, sq, c):
 
 _W_KMAX = 20
 # cos(2 pi b^k (z + 0.5)) with the factor 2.0*PI*pow(b, k) rounded as the C code does.
-_W_C = [2.0 * PI * 3.0**k for k in range(_W_KMAX + 1)]
-_W_A = [0.5**k for k in range(_W_KMAX + 1)]
-_W_SUM2 = 0.0
+WEIERSTRASS_C = [2.0 * PI * 3.0**k for k in range(_W_KMAX + 1)]
+WEIERSTRASS_A = [0.5**k for k in range(_W_KMAX + 1)]
+WEIERSTRASS_SUM2 = 0.0
 for _k in range(_W_KMAX + 1):
-    _W_SUM2 += _W_A[_k] * math.cos(_W_C[_k] * 0.5)
+    WEIERSTRASS_SUM2 += WEIERSTRASS_A[_k] * math.cos(WEIERSTRASS_C[_k] * 0.5)
 
 
 def weierstrass(z):
@@ -250,9 +250,9 @@ def weierstrass(z):
     n = _n(z)
     zz = z + 0.5
     total = 0.0
-    for a, c in zip(_W_A, _W_C):
+    for a, c in zip(WEIERSTRASS_A, WEIERSTRASS_C):
         total = total + a * jnp.cos(c * zz)
-    return jnp.sum(total, axis=-1) - n * _W_SUM2
+    return jnp.sum(total, axis=-1) - n * WEIERSTRASS_SUM2
 
 
 def griewank(z):

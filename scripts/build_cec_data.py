@@ -24,7 +24,6 @@ numbers 1, 2, 3, 7, 4, 16, 6, 22, 24, 25 of F1..F10).
 
 from __future__ import annotations
 
-import io
 import sys
 import tarfile
 from pathlib import Path

@@ -11,7 +11,6 @@ perturbed point on a minimiser), their error is relative to the terms, not to th
 value. In the CEC functions the bias (>= 100) dominates such values.
 """
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest

@@ -9,7 +9,6 @@ CEC2020 F7 at D = 5).
 import json
 from pathlib import Path
 
-import jax
 import numpy as np
 import pytest
 

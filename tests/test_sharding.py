@@ -11,7 +11,6 @@ import chex
 import pytest
 
 from edmo_jax.experiments import sweep as ex
-from test_experiment_helpers import tiny_sweep
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)

@@ -10,8 +10,7 @@ place.
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Iterable, Optional, Sequence
+from typing import Optional, Sequence
 
 import jax
 import jax.numpy as jnp

@@ -55,7 +55,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from edmo_jax.core import accounting, bounds, configs, loop
-from edmo_jax.baselines import _common
 from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
 from edmo_jax.core.loop import Result  # noqa: F401  (public)
 

@@ -32,7 +32,7 @@ import json
 import re
 import types
 import typing
-from typing import Any, Dict, Iterable, Sequence, Tuple
+from typing import Any, Dict, Iterable, Sequence
 
 import jax
 import numpy as np

@@ -274,7 +274,7 @@ def _copy_tree(dest: str) -> None:
     files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard",
                             "-z"], cwd=ROOT, capture_output=True, check=True).stdout
     for rel in files.decode().split("\0"):
-        if not rel or rel.startswith(("docs/results/", "benchmarks/results/")):
+        if not rel or rel.startswith(("docs/results/", "scripts/results/data/")):
             continue
         src = os.path.join(ROOT, rel)
         if not os.path.isfile(src):

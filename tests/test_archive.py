@@ -30,9 +30,9 @@ REPORT_FILES = {"sweep": ("tables/**/*",),
 
 
 def readings_study():
-    """benchmarks/readings_study.py as a module (benchmarks/ is not a package)."""
+    """scripts/results/readings_study.py as a module (scripts/ is not a package)."""
     spec = importlib.util.spec_from_file_location(
-        "readings_study", os.path.join(REPO, "benchmarks", "readings_study.py"))
+        "readings_study", os.path.join(REPO, "scripts", "results", "readings_study.py"))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -129,7 +129,7 @@ def readings(tmp_path_factory):
              "compile_s": 1.0, "run_s": 0.5})
     out = tmp_path_factory.mktemp("readings_out") / "cec-d10"
     arc = archive.pack(ex.load(root), extra=dict(kind="readings", part="cec-d10", wall_s=83.25,
-                                                 command="python benchmarks/readings_study.py"))
+                                                 command="python scripts/results/readings_study.py"))
     rs.write_part(arc, out)
     return root, str(out)
 
@@ -141,7 +141,7 @@ def test_readings_report_from_its_archive_is_the_one_from_the_cells(readings, tm
     assert b"wall time 1.4 min" in files["report.md"] and b"| EDMO | EDMO | " in files["report.md"]
     # written from the cells directly (no archive file): the same bytes
     readings_study().write_report(ex.load(root), 10, tmp_path / "cells", 83.25,
-                                  "python benchmarks/readings_study.py")
+                                  "python scripts/results/readings_study.py")
     assert report_files(str(tmp_path / "cells"), "readings") == files
     # a readings archive is not a sweep's report: `edmo report` names its command
     assert cli.main(["report", part, "--no-plots"]) == 2

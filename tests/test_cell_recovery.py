@@ -121,9 +121,9 @@ def test_kill_between_cell_and_manifest_loses_no_cell(reference, tmp_path, monke
 
 
 def test_sigkill_at_random_points_resumes_to_the_same_bits(tmp_path):
-    """Two SIGKILLs in a row at random times, then a resume (benchmarks/kill_resume.py;
+    """Two SIGKILLs in a row at random times, then a resume (scripts/results/kill_resume.py;
     its 20-kill run is in docs/reliability.md)."""
-    script = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "kill_resume.py")
+    script = os.path.join(os.path.dirname(__file__), "..", "scripts", "results", "kill_resume.py")
     out = tmp_path / "kill.json"
     proc = subprocess.run([sys.executable, script, "--kills", "2", "--small", "--seed", "5",
                            "--json", str(out)], capture_output=True, text=True, timeout=600)

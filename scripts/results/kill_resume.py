@@ -1,7 +1,7 @@
 """A sweep killed with SIGKILL at random points resumes to the bits of an uninterrupted one.
 
-    python benchmarks/kill_resume.py --kills 20          # docs/reliability.md
-    python benchmarks/kill_resume.py --kills 2 --small   # tests/test_cell_recovery.py
+    python scripts/results/kill_resume.py --kills 20          # docs/reliability.md
+    python scripts/results/kill_resume.py --kills 2 --small   # tests/test_cell_recovery.py
 
 A small sweep (PSO and DE on a 3-function toy suite at D = 2 and 3: 12 cells, 3 runs
 each; `--small`: PSO at D = 2 only, 3 cells) is first run to completion in a
@@ -38,7 +38,7 @@ import time
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 # -------------------------------------------------------------------- the sweep

@@ -1,7 +1,7 @@
 """Measurements behind docs/rivals.md (part 2) (QANA, SMO, IAO, BDMSAO).
 
-    python benchmarks/rivals_b.py toy   [--seeds 5] [--budget 27037]
-    python benchmarks/rivals_b.py evals [--seeds 5] [--functions 1 5] [--dim 30]
+    python scripts/results/rivals_b.py toy   [--seeds 5] [--budget 27037]
+    python scripts/results/rivals_b.py evals [--seeds 5] [--functions 1 5] [--dim 30]
 
 toy:   best error on the shifted sphere and shifted Rastrigin at D = 10 on [-10, 10]^D
        (shift linspace(-6, 6)), N = 30, equal evaluation budgets, for each algorithm
@@ -12,7 +12,7 @@ evals: the EDMO paper's protocol (N = 50, 500 iterations) on CEC2017 functions:
        evaluations a run spends, by phase, and the mean error f - f*, so the
        paper's "25000 evaluations" is checked per algorithm.
 
-Markdown on stdout; JSON in benchmarks/results/rivals_b_<cmd>.json.
+Markdown on stdout; JSON in scripts/results/data/rivals_b_<cmd>.json.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import problems  # noqa: E402
 from problems.core import Problem  # noqa: E402
@@ -136,7 +136,7 @@ def main(argv=None):
     p.add_argument("--dim", type=int, default=30)
     args = parser.parse_args(argv)
     result = {"toy": toy, "evals": evals}[args.cmd](args)
-    path = Path(__file__).resolve().parent / "results" / f"rivals_b_{args.cmd}.json"
+    path = Path(__file__).resolve().parent / "data" / f"rivals_b_{args.cmd}.json"
     path.write_text(json.dumps(dict(args=vars(args), result=result), indent=1))
 
 

@@ -1,6 +1,6 @@
 """jSO against its authors' own CEC2017 results (docs/results/jso_cec2017_d<D>.md).
 
-    nice -n 10 python benchmarks/jso_fidelity.py --dim 10 --runs 30
+    nice -n 10 python scripts/results/jso_fidelity.py --dim 10 --runs 30
 
 Our `edmo_jax.baselines.jso` under the CEC protocol (`jso.cec_config(D)`: N_init =
 round(25 ln(D) sqrt(D)), 10000 D evaluations, midpoint bound handling), run through
@@ -8,11 +8,11 @@ the sweep engine (one compiled program for all functions of a dimension, resumab
 store under results/jso_fidelity_d<D>/, git-ignored). For each CEC2017 function
 (F2 excluded, as the competition) the mean error f - f* of our runs, errors below
 1e-8 counted as 0 (the CEC convention), is compared with the mean of jSO's 51 runs
-in its competition result files (benchmarks/data/cec2017_entrants.json, from
-benchmarks/cec2017_entrants.py). A function passes when the two means are within a
+in its competition result files (scripts/results/data/cec2017_entrants.json, from
+scripts/results/cec2017_entrants.py). A function passes when the two means are within a
 factor of 3 of each other, or both are below 1e-8.
 
-Writes benchmarks/results/jso_fidelity_D<D>.json (per function: our mean, median,
+Writes scripts/results/data/jso_fidelity_D<D>.json (per function: our mean, median,
 std, evaluations per run, the published mean and median, the verdict) and the
 markdown table to docs/results/jso_cec2017_d<D>.md (the prose around the table,
 the investigation of failures, is written by hand below the marker line).
@@ -32,15 +32,15 @@ jax.config.update("jax_enable_x64", True)
 
 import numpy as np  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 from edmo_jax.baselines import _common, jso  # noqa: E402
 from edmo_jax.experiments import sweep as ex  # noqa: E402
 
-ENTRANTS = ROOT / "benchmarks" / "data" / "cec2017_entrants.json"
+ENTRANTS = ROOT / "scripts" / "results" / "data" / "cec2017_entrants.json"
 ZERO = 1e-8  # the CEC convention: errors below count as 0
 FACTOR = 3.0
-MARKER = "<!-- generated above this line by benchmarks/jso_fidelity.py -->"
+MARKER = "<!-- generated above this line by scripts/results/jso_fidelity.py -->"
 
 
 def verdict(ours: float, theirs: float) -> bool:
@@ -87,9 +87,9 @@ def table(rows: list, dim: int, runs: int, wall: float) -> str:
         f"10000 D = {10000 * dim} evaluations, midpoint bound handling; {runs} runs (the "
         "authors made 51). Errors f - f* below 1e-8 count as 0. Published: the mean and "
         "median of jSO's 51 runs in its CEC2017 competition result files "
-        "(`benchmarks/data/cec2017_entrants.json`). Verdict: the means within a factor "
+        "(`scripts/results/data/cec2017_entrants.json`). Verdict: the means within a factor "
         "of 3, or both below 1e-8.", "",
-        "```", f"nice -n 10 python benchmarks/jso_fidelity.py --dim {dim} --runs {runs}", "```",
+        "```", f"nice -n 10 python scripts/results/jso_fidelity.py --dim {dim} --runs {runs}", "```",
         "", f"{n_ok} of {len(rows)} functions pass. Wall time of the run: {wall:.0f} s "
         "(2-core machine shared with other jobs, `nice -n 10`, compilation included).", "",
         "| F | ours mean | ours median | ours std | published mean | published median "
@@ -120,7 +120,7 @@ def main(argv=None):
     ex.run(sweep, store)
     wall = time.perf_counter() - t0
     rows = rows_of(ex.load(store), sweep, d)
-    out = ROOT / "benchmarks" / "results" / f"jso_fidelity_D{d}.json"
+    out = ROOT / "scripts" / "results" / "data" / f"jso_fidelity_D{d}.json"
     out.write_text(json.dumps(dict(dim=d, runs=args.runs, wall_s=wall, rows=rows), indent=1))
     text = table(rows, d, args.runs, wall)
     print(text)

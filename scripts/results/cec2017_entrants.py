@@ -1,6 +1,6 @@
 """Reference results of two CEC2017 competition entrants, from their own result files.
 
-    python benchmarks/cec2017_entrants.py PATH/Collect_CEC2017_data > benchmarks/data/cec2017_entrants.json
+    python scripts/results/cec2017_entrants.py PATH/Collect_CEC2017_data > scripts/results/data/cec2017_entrants.json
 
 PATH is a checkout of github.com/dgsotiropoulos/CEC-Benchmarks, which collects the
 result files of the CEC2017 bound-constrained competition as published in
@@ -16,6 +16,7 @@ No paper table of plain L-SHADE (Tanabe & Fukunaga 2014) on CEC2017 could be
 retrieved here; L-SHADE itself was not an entrant in 2017.
 """
 
+import argparse
 import json
 import os
 import sys
@@ -43,4 +44,6 @@ def main(root):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("root", help="the Collect_CEC2017_data folder of a CEC-Benchmarks checkout")
+    main(ap.parse_args().root)

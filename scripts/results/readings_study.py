@@ -8,9 +8,9 @@ reading as before issue 14) against each variant, paired, alpha = 0.05
 (`experiments.stats.compare`); Friedman mean ranks over mean errors; the
 evaluations each variant spends. Errors are f - f*.
 
-    python benchmarks/readings_study.py --budget cec --dims 10     # one part
-    python benchmarks/readings_study.py                            # all four parts
-    python benchmarks/readings_study.py --from-archive docs/results/readings/cec-d10
+    python scripts/results/readings_study.py --budget cec --dims 10     # one part
+    python scripts/results/readings_study.py                            # all four parts
+    python scripts/results/readings_study.py --from-archive docs/results/readings/cec-d10
 
 Each part writes docs/results/readings/<budget>-d<D>/ (archive.npz, the sweep's
 archive with the wall time and command in its `extra`; report.md, runs.csv with
@@ -34,7 +34,7 @@ import numpy as np
 from edmo_jax import cli
 from edmo_jax.experiments import archive, report, stats, sweep as ex
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 OUT = ROOT / "docs" / "results" / "readings"
 REFERENCE = "EDMO-v0.1"
 DEFAULTS = "EDMO"  # the defaults chosen in issue 14; each single-reading variant changes one
@@ -179,7 +179,7 @@ def main(argv=None):
             wall = time.perf_counter() - t0
             if args.shared and not done.completed_here:
                 continue  # another worker completed this part and writes its report
-            command = ("python benchmarks/readings_study.py --budget " + budget +
+            command = ("python scripts/results/readings_study.py --budget " + budget +
                        f" --dims {dim}" + ("" if labels == list(VARIANTS) else
                                            " --variants " + " ".join(labels)) +
                        ("" if args.runs == 30 else f" --runs {args.runs}") +

@@ -1,8 +1,8 @@
 """Quality checks of the baselines (docs/results/baselines.md).
 
-    python benchmarks/baselines_quality.py cma    [--seeds 30] [--dim 10]
-    python benchmarks/baselines_quality.py paper  [--seeds 30] [--dim 30]
-    python benchmarks/baselines_quality.py cec    [--seeds 30] [--dim 10] [--functions 1 3 4 ...]
+    python scripts/results/baselines_quality.py cma    [--seeds 30] [--dim 10]
+    python scripts/results/baselines_quality.py paper  [--seeds 30] [--dim 30]
+    python scripts/results/baselines_quality.py cec    [--seeds 30] [--dim 10] [--functions 1 3 4 ...]
 
 cma:   our CMA-ES against pycma (`pip install cma`, the "compare" extra) with the same
        population (lambda = 50), the same number of generations (501: our `init` is a
@@ -17,9 +17,9 @@ cec:   L-SHADE (Tanabe & Fukunaga settings: N_init = 18 D, r_arc = 2.6, H = 6, m
        bounds) and LSHADE-cnEpSin (the authors' settings) under the CEC budget
        (10000 D evaluations), mean and median error f - f* over the seeds, beside the
        CEC2017 entrants jSO and LSHADE-cnEpSin (their own result files,
-       benchmarks/data/cec2017_entrants.json from benchmarks/cec2017_entrants.py).
+       scripts/results/data/cec2017_entrants.json from scripts/results/cec2017_entrants.py).
 
-Results are printed as markdown and written to benchmarks/results/baselines_<cmd>.json.
+Results are printed as markdown and written to scripts/results/data/baselines_<cmd>.json.
 """
 
 from __future__ import annotations
@@ -37,12 +37,12 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 import problems  # noqa: E402
 from edmo_jax.baselines import cmaes, gsa, lshade, lshade_cnepsin  # noqa: E402
 from edmo_jax.experiments.paper_tables import CEC2017_D30  # noqa: E402  (Table 5: Ave, Std)
 
-OUT = Path(__file__).resolve().parent / "results"
+OUT = Path(__file__).resolve().parent / "data"
 
 ALL = [1] + list(range(3, 31))
 
@@ -149,7 +149,7 @@ def cmd_cec(args):
     algos = {"L-SHADE": (lshade, lshade.cec_config(d)),
              "LSHADE-cnEpSin": (lshade_cnepsin, lshade_cnepsin.cec_config(d))}
     names = args.algorithms or list(algos)
-    ref = json.loads(ENTRANTS.read_text()).get(f"D{d}", {})  # benchmarks/cec2017_entrants.py
+    ref = json.loads(ENTRANTS.read_text()).get(f"D{d}", {})  # scripts/results/cec2017_entrants.py
     rows = []
     for fnum in args.functions or ALL:
         p = problems.make("cec2017", fnum, dim=d)
@@ -192,7 +192,7 @@ def main(argv=None):
     ap.add_argument("--dim", type=int)
     ap.add_argument("--functions", type=int, nargs="*")
     ap.add_argument("--algorithms", nargs="*")
-    ap.add_argument("--out", help="file name in benchmarks/results/ "
+    ap.add_argument("--out", help="file name in scripts/results/data/ "
                                   "(default baselines_<cmd>_D<dim>.json)")
     args = ap.parse_args(argv)
     if args.dim is None:

@@ -16,12 +16,14 @@ whenever a Config is made:
 - `Optional[...]` also accepts None; `Tuple[X, ...]` a sequence of X; `Any` is
   left to the module.
 
-A JAX tracer is the only value let through unchecked, in a leaf: a Config
-rebuilt inside jit or vmap (its values were checked when it was first made), or
-one made from traced values inside a vmap over a hyper-parameter. A leaf holding a
-concrete array of values (a batch of configs, as vmap returns) has every element
-checked, the range checks included. Errors are one-line ValueErrors naming the
-field and what is valid.
+The checks run when a Config is made (by its constructor, `replace` or
+`dataclasses.replace`), never when JAX rebuilds one from its leaves: unflattening
+bypasses `__init__`, so jit, vmap, `jax.jit(run).lower(...)`, `jax.eval_shape` and a
+`jax.tree.map` of the leaves to `ShapeDtypeStruct`s all work. A JAX tracer is the
+only value let through unchecked when a Config is made, in a leaf: one made from
+traced values inside a vmap over a hyper-parameter. A leaf given a concrete array
+of values (a batch of configs) has every element checked, the range checks
+included. Errors are one-line ValueErrors naming the field and what is valid.
 """
 
 from __future__ import annotations
@@ -208,15 +210,39 @@ def check_choice(name: str, value, valid: Sequence) -> None:
         raise ValueError(f"unknown {name} {value!r}; valid: {list(valid)}")
 
 
+def _register_pytree(cls, leaves: Sequence[str]) -> None:
+    """`cls` as a pytree whose unflattening builds the instance without `__init__`.
+
+    JAX unflattens a pytree with whatever its transformation puts in the leaves:
+    tracers, `ShapeDtypeStruct`s, the placeholders of ahead-of-time lowering and of
+    vmap's axis specs. The values were checked when the user made the config, so
+    rebuilding it checks nothing, and every transformation (jit, vmap, `lower`,
+    `eval_shape`, `tree.map`) sees a plain container."""
+    meta = tuple(f.name for f in dataclasses.fields(cls) if f.name not in leaves)
+
+    def flatten_with_keys(config):
+        return ([(jax.tree_util.GetAttrKey(n), getattr(config, n)) for n in leaves],
+                tuple(getattr(config, n) for n in meta))
+
+    def flatten(config):
+        return [getattr(config, n) for n in leaves], tuple(getattr(config, n) for n in meta)
+
+    def unflatten(static, children):
+        config = object.__new__(cls)
+        for name, value in (*zip(leaves, children), *zip(meta, static)):
+            object.__setattr__(config, name, value)  # frozen: set as dataclass's init does
+        return config
+
+    jax.tree_util.register_pytree_with_keys(cls, flatten_with_keys, unflatten, flatten)
+
+
 def register(cls, leaves: Sequence[str], infinite: Iterable[str] = ()):
     """Register a frozen config dataclass as a pytree (`leaves` are data, the rest
     static metadata) and install the type checks of the module docstring, run
     before the class's own `__post_init__`. `infinite`: float fields that may be
     +/-inf."""
     leaves, infinite = tuple(leaves), frozenset(infinite)
-    jax.tree_util.register_dataclass(
-        cls, data_fields=list(leaves),
-        meta_fields=[f.name for f in dataclasses.fields(cls) if f.name not in leaves])
+    _register_pytree(cls, leaves)
     cls.replace = lambda self, **changes: dataclasses.replace(self, **changes)
     hints = typing.get_type_hints(cls)
     fields = {}

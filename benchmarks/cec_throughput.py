@@ -43,7 +43,7 @@ from timing import alternating  # noqa: E402
 DOC = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 START, END = "<!-- cec_throughput:start -->", "<!-- cec_throughput:end -->"
 
-# The organisers' C code, single-threaded, evaluations per second (given in issue 2).
+# The organisers' C code, single-threaded, evaluations per second (given, not measured here).
 C_REF = {
     30: {1: 1.81e6, 4: 1.67e6, 5: 7.7e5, 6: 2.4e5, 10: 3.7e5, 11: 1.0e6, 19: 6.5e4,
          20: 2.4e5, 21: 2.9e5, 26: 8.7e4, 30: 4.4e4},
@@ -113,7 +113,7 @@ def table(rows, batch, axis_points, repeats, axis_repeats):
         f"`generic_axis_perturbations`, each on a batch of {axis_points} points (2D = 60 "
         f"evaluation-equivalents each; 1410 is the batch that 30 vmapped EDMO runs at N = 50 "
         f"issue), the two called alternately, medians of {axis_repeats} calls. "
-        f"C: the organisers' reference code, single-threaded (figures given in issue 2). "
+        f"C: the organisers' reference code, single-threaded (rates given, not measured here). "
         f"Machine: {platform.machine()}, {os.cpu_count()} CPU cores, load average "
         f"{os.getloadavg()[0]:.1f} when written, JAX {jax.__version__}, "
         f"backend {jax.default_backend()}.",

@@ -19,7 +19,7 @@ times. The ratios (30 runs / 1 run, the objective's share) are those of the T' r
     python benchmarks/edmo_speed.py --ab-draws --dims 30 --iters 100
 
 compares, in one process, the 30-run programs with today's random draws against
-the same programs with the draws before issue 16 (`PREVIOUS_DRAWS`, patched in
+the same programs with the Gumbel-max alpha roulette (`PREVIOUS_DRAWS`, patched in
 while tracing), each with the real and with a free objective, all four called in
 turn; it writes its own section of docs/benchmarks.md.
 """
@@ -58,7 +58,7 @@ def _free_axis(params, x, delta):
     return zero, zero
 
 
-# The draws as they were before issue 16: (module, attribute, replacement).
+# The Gumbel-max alpha roulette in place of the inverse-CDF one: (module, attribute, replacement).
 PREVIOUS_DRAWS = [(dmo, "alpha_roulette", dmo.gumbel_roulette)]
 
 
@@ -110,7 +110,7 @@ def render_ab(args, rows) -> str:
         f"--iters {args.iters} --repeats {args.repeats}`. {args.runs} vmapped runs, N = 50, T' = "
         f"{args.iters} iterations, times scaled by 500 / T' to T = 500; float64, JAX "
         f"{jax.__version__}, {jax.devices()[0].platform}, 2 shared cores. In one process: the "
-        "program with today's draws and the same program traced with the draws before issue 16 "
+        "program with today's draws and the same program traced with the Gumbel-max alpha roulette "
         "(`PREVIOUS_DRAWS`), each with the real objective and with a free one, the four called in "
         f"turn, medians of {args.repeats} calls. Objective share: 1 - free / real. Floor (DMO): the "
         "runs' evaluations at the objective's own batched rate.",
@@ -141,7 +141,7 @@ def main_ab(args):
                 print(name, f"F{fn}", f"D={dim}", {k: round(v, 4) for k, v in m.items()},
                       file=sys.stderr, flush=True)
                 if not args.no_write:
-                    write_section("edmo_draws_ab", "### Random draws of issue 16: before and after",
+                    write_section("edmo_draws_ab", "### Alpha roulette: inverse CDF against Gumbel-max",
                                   render_ab(args, rows))
     print(render_ab(args, rows))
 
@@ -228,7 +228,7 @@ def main(argv=None):
     ap.add_argument("--share-dims", type=int, nargs="+", default=[30],
                     help="dimensions at which to measure the objective's share")
     ap.add_argument("--ab-draws", action="store_true",
-                    help="today's draws against those before issue 16 (see the docstring)")
+                    help="today's alpha roulette against the Gumbel-max one (see the docstring)")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
     if args.ab_draws:

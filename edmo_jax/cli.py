@@ -348,7 +348,7 @@ def _study_report(arc, args) -> int:
     if arc.kind not in ("engineering", "uav"):
         raise ValueError(f"{arc.root} is the archive of the {arc.kind!r} study; rebuild its "
                          "report with the study's own command (for the readings study: "
-                         "python benchmarks/readings_study.py --from-archive "
+                         "python scripts/results/readings_study.py --from-archive "
                          f"{os.path.dirname(arc.root) or '.'})")
     given = [f for f, v in (("--reference", args.reference), ("--note", args.note),
                             ("--partial", args.partial), ("--per-function",

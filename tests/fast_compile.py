@@ -3,9 +3,8 @@ assertions hold whatever the last bits of a value are.
 
 Most of the suite's time is XLA compiling small programs that then run for
 milliseconds. Without LLVM's optimisation (`xla_backend_optimization_level=0`) and
-with XLA's elemental emitters instead of its MLIR fusion emitters, EDMO's program of
-tests/test_trace_warmstart.py compiles in 6.5 s instead of 11.3 s, and the whole
-suite took 11 instead of 20 minutes (docs/testing.md, "The suite's time"). These
+with XLA's elemental emitters instead of its MLIR fusion emitters, the tests'
+programs compile in about half the time (docs/testing.md, "Cheaper compilation"). These
 options round some elementwise functions otherwise (docs/benchmarks.md,
 "Per-compilation options"), so this is for tests that check a property within a
 tolerance, or counts, shapes and bounds, inside one program. A test that compares

@@ -8,8 +8,7 @@
   and convergence, test_regression their values;
 - EDMO and DMO on a composition function (CEC2020 F9, D = 10, N = 30, T = 200,
   key 7): its weighted sum of exponentials is where a change of how XLA fuses the
-  objective shows first, in the last bits (docs/benchmarks.md, "The objective
-  traced once"); test_regression checks their values;
+  objective shows first, in the last bits; test_regression checks their values;
 - the cells of a small sweep through the engine that makes every published result
   (`experiments.sweep.run`: its keys, the bundled program of its functions, its
   compiler options): EDMO and DMO on CEC2020 F1 and F9, D = 10, 2 runs, N = 20,

@@ -4,9 +4,9 @@ A suite registers a builder `build(function, dim, **options) -> Problem` with th
 function numbers and dimensions it supports, and the combinations it cannot evaluate
 (`make` refuses them with the reason, `suite` leaves them out); `options` are the
 suite's own problem options (the engineering suite's constraint `handling`, the UAV
-scenarios' `encoding`, `n_waypoints`, weights...), none for the CEC suites. Suites
-register themselves lazily on first use so
-importing `problems` stays cheap.
+scenarios' `encoding`, `n_waypoints`, weights..., bbob's COCO `instance`), none for
+the CEC suites. Suites register themselves lazily on first use so importing
+`problems` stays cheap.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ _REGISTRY: Dict[str, SuiteSpec] = {}
 _LAZY = {
     "cec2017": "problems.cec.cec2017",
     "cec2020": "problems.cec.cec2020",
+    "bbob": "problems.bbob",
     "engineering": "problems.engineering",
     "uav": "problems.uav",
 }
@@ -116,10 +117,12 @@ def _integer(name: str, what: str, value, valid) -> int:
                      + (f"; supported: {list(valid)}" if valid else ""))
 
 
-def suite(name: str, dim: Optional[int] = None, include_withdrawn: bool = False) -> Iterator[Problem]:
-    """Iterate over the functions of a suite at one dimension (CEC2017 F2 skipped)."""
+def suite(name: str, dim: Optional[int] = None, include_withdrawn: bool = False,
+          **options) -> Iterator[Problem]:
+    """Iterate over the functions of a suite at one dimension (CEC2017 F2 skipped),
+    each built with the suite's `options` (e.g. bbob's `instance`)."""
     spec = _spec(name)
     chosen = spec.functions if include_withdrawn else spec.default_functions
     for f in chosen:
         if (f, dim) not in spec.undefined:  # e.g. CEC2020 F7 at D = 5 (NaN everywhere)
-            yield make(name, f, dim)
+            yield make(name, f, dim, **options)

@@ -78,12 +78,13 @@ def test_cells_are_paired_and_complete(uninterrupted):
 
 def test_code_state_is_the_loaded_codes_not_the_checkouts(monkeypatch):
     # A commit made while a sweep runs must not relabel the cells the old code computes.
-    from edmo_jax.experiments import sweep as sw
-    loaded = sw.versions()
-    monkeypatch.setattr(sw, "_git", lambda *a: "f" * 40 + "\n")
-    assert sw.versions() == loaded and sw.git_state(sw.versions()) == sw.git_state(loaded)
-    sw.versions()["git_commit"] = "changed by a caller"
-    assert sw.versions() == loaded
+    from edmo_jax.experiments import provenance
+    loaded = provenance.versions()
+    monkeypatch.setattr(provenance, "_git", lambda *a: "f" * 40 + "\n")
+    assert provenance.versions() == loaded
+    assert provenance.git_state(provenance.versions()) == provenance.git_state(loaded)
+    provenance.versions()["git_commit"] = "changed by a caller"
+    assert provenance.versions() == loaded
 
 
 def test_killed_sweep_resumes_to_identical_results(uninterrupted, tmp_path):

@@ -56,8 +56,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from edmo_jax.experiments import sweep as experiment
-from edmo_jax.experiments.sweep import Cell
+from edmo_jax.experiments import store
+from edmo_jax.experiments.results import Results
+from edmo_jax.experiments.spec import Budget, Cell, frozen_options, spec_problems
 
 FORMAT = 1
 FILE = "archive.npz"
@@ -82,8 +83,8 @@ class Archive:
         self.manifest = meta["manifest"]
         spec = self.spec = self.manifest["spec"]
         self.suite = spec["suite"]
-        self.functions, self.dims, self.problems = experiment.spec_problems(spec)
-        self.problem_options = experiment._frozen_options(spec.get("problem_options", {}))
+        self.functions, self.dims, self.problems = spec_problems(spec)
+        self.problem_options = frozen_options(spec.get("problem_options", {}))
         self.labels = tuple(a["label"] for a in spec["algorithms"])
         self.runs = spec["runs"]
         if reference is not None and reference not in self.labels:
@@ -108,7 +109,7 @@ class Archive:
         return self._row[cid]
 
     # Results' interface
-    problem = experiment.Results.problem  # rebuilt from the spec, as for the cells
+    problem = Results.problem  # rebuilt from the spec, as for the cells
 
     def dim_of(self, function: int) -> int:
         dims = [d for f, d in self.problems if f == function]
@@ -126,7 +127,7 @@ class Archive:
     def has(self, label: str, function: int, dim: int) -> bool:
         return Cell(label, self.suite, function, dim).id in self._row
 
-    missing = experiment.Results.missing  # over this archive's own `status`
+    missing = Results.missing  # over this archive's own `status`
 
     def complete(self, dim: int) -> Tuple[Tuple[str, ...], Tuple[int, ...]]:
         fns = tuple(f for f in self.functions if all(self.has(a, f, dim) for a in self.labels))
@@ -252,7 +253,7 @@ def pack(results, band_points: int = BAND_POINTS, positions: bool = False,
     cells = {key: results.cell(*key) for key in done}
     opts = {key: results.optimum(*key) for key in done}
     steps = {key: _steps(*cells[key], opts[key]) for key in done}
-    budget = experiment.Budget(**results.spec["budget"])
+    budget = Budget(**results.spec["budget"])
     grids = {}
     for d in results.dims:
         at = [steps[k] for k in done if k[2] == d]
@@ -294,7 +295,7 @@ def pack(results, band_points: int = BAND_POINTS, positions: bool = False,
         meta["extra"] = extra
     # Through JSON once (keys sorted, as `save` writes them), so an archive in
     # memory equals the same archive loaded, down to the order of its dicts.
-    meta = json.loads(json.dumps(meta, default=experiment._json_default, sort_keys=True))
+    meta = json.loads(json.dumps(meta, default=store.json_default, sort_keys=True))
     return Archive(arrays, meta, getattr(results, "root", ""), results.reference)
 
 
@@ -378,7 +379,7 @@ def merge(archives: List[Archive]) -> Archive:
     suite, runs = first.suite, first.runs
     order = [Cell(a, suite, f, d).id for f, d in first.problems for a in first.labels
              if Cell(a, suite, f, d).id in source]
-    budget = experiment.Budget(**first.spec["budget"])
+    budget = Budget(**first.spec["budget"])
     grids = {}
     for d in first.dims:
         parts = [arc.grid(d) for arc in archives if d in arc._grids and len(arc.grid(d))]
@@ -427,7 +428,7 @@ def merge(archives: List[Archive]) -> Archive:
             "reference": first.meta.get("reference"),
             "band_points": first.meta["band_points"],
             "grid_per_decade": first.meta["grid_per_decade"]}
-    meta = json.loads(json.dumps(meta, default=experiment._json_default, sort_keys=True))
+    meta = json.loads(json.dumps(meta, default=store.json_default, sort_keys=True))
     return Archive(arrays, meta, "", first.reference)
 
 
@@ -462,7 +463,7 @@ def save(arc: Archive, path: str) -> str:
                 z.writestr(info, data, compresslevel=9)
 
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    experiment._atomic_write(path, write)
+    store.atomic_write(path, write)
     return path
 
 
@@ -514,7 +515,7 @@ def locate(path: str) -> Optional[str]:
     archive a folder holds when it holds no cell; None for a results directory."""
     if os.path.isfile(path):
         return path
-    cells = os.path.join(path, experiment.CELLS)
+    cells = os.path.join(path, store.CELLS)
     has_cells = os.path.isdir(cells) and any(n.endswith(".json") for n in os.listdir(cells))
     candidate = os.path.join(path, FILE)
     return candidate if os.path.isfile(candidate) and not has_cells else None

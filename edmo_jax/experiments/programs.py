@@ -2,8 +2,7 @@
 
 A cell's program is `jax.jit(jax.vmap(algo.run))` over its runs
 (`cell_program`), compiled per device by `distributed.Blocks`. Compilation is most
-of a short sweep's time (about 5 s per EDMO program at D = 30, 6 s per program of
-a cold `edmo run` on 2 idle cores), so three things keep it off the path:
+of a short sweep's time (docs/benchmarks.md), so three things keep it off the path:
 
 - `compile_cell` keeps each program for the rest of the process (a resumed or
   repeated sweep in the same process does not compile again);
@@ -11,8 +10,8 @@ a cold `edmo run` on 2 idle cores), so three things keep it off the path:
   so another process loads the programs instead of compiling them;
 - `Programs` compiles a sweep's programs ahead, in a background thread, while the
   cells of the programs already compiled run: XLA's compiler and the execution of
-  a program both release the GIL, so the two overlap (on 2 cores the compiler
-  already uses both, so a cold `edmo run` gains only 1.11x; docs/benchmarks.md).
+  a program both release the GIL, so the two overlap (a small gain where the
+  compiler already uses every core; docs/benchmarks.md).
   The programs are the same ones, so the results are too (tests/test_programs.py).
 """
 
@@ -29,9 +28,7 @@ import jax
 import numpy as np
 
 from edmo_jax.experiments import distributed
-
-ARRAYS = ("best_fitness", "best_position", "curve", "evals", "n_evals", "evals_by_phase",
-          "initial_best", "n_nonfinite")
+from edmo_jax.experiments.store import ARRAYS
 
 
 def cell_program(algo, config):

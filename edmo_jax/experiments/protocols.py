@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Callable, Dict, Tuple
 
 from edmo_jax import algorithms
-from edmo_jax.experiments.sweep import Budget, Sweep
+from edmo_jax.experiments.spec import Budget, Sweep
 
 PAPER_BUDGET = Budget(pop_size=50, max_iters=500)
 PAPER_RUNS = 30
@@ -29,8 +29,8 @@ ABLATION = ("EDMO", "DMO", "LDMO", "DDMO", "BDMO", "LDDMO", "LBDMO", "DBDMO")
 PEEP = tuple(f"EDMO[peep={p}]" for p in (1, 2, 3, 4))
 
 # `edmo run`: EDMO, DMO and the general-purpose baselines, CEC2020 at D = 10, 30 runs,
-# sized to finish in about 5 minutes on a 2-core machine, compilation included
-# (see docs/benchmarks.md): N = 30 and T = 200 instead of the paper's N = 50, T = 500.
+# sized to finish in minutes on a 2-core machine, compilation included (its time:
+# docs/benchmarks.md): N = 30 and T = 200 instead of the paper's N = 50, T = 500.
 RUN_BUDGET = Budget(pop_size=30, max_iters=200)
 
 

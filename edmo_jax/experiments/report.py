@@ -1,4 +1,4 @@
-"""Tables (Markdown, CSV, LaTeX) and figures of a results directory or its archive.
+"""The report of a results directory or its archive: report.md, tables/ and plots/.
 
     from edmo_jax.experiments import report
     report.build("out/")     # out/archive.npz, out/report.md, out/tables/*, out/plots/*
@@ -7,444 +7,37 @@
 Every table and plot is made from the archive (`edmo_jax.experiments.archive`): from
 a results directory `build` first writes the archive into the output folder, then
 reads it back; from an archive (or a folder holding one and no cells) it reads only
-that. Both paths give the same bytes.
-
-The main table is laid out like the paper's Tables 4-7: rows function x {Ave, Std}
-of the final error f - f*, one column per algorithm, the best of each row in bold,
-and bottom rows with the Friedman mean rank, the overall rank and the Wilcoxon
-+/=/- of the reference algorithm (EDMO) against each other one (signed-rank test on
-the paired runs, alpha = 0.05; "+": the reference is significantly better), each
-labelled with its budget: at the sweep's budget (equal iterations, or the
-evaluation budget), and at equal evaluations, where each pair (reference R, other
-A) is compared on one function at the same count g, the last count of the
-archive's evaluation grid <= E = min(median n_evals of R, of A), on every run's
-best-so-far error at g (the same test and tie rule, `stats.compare`). Every
-comparison is on errors f - f*; only the paper's gamma (Eq. 21) is also given on f.
+that. Both paths give the same bytes. The tables are `report_tables`' and the
+comparison with the paper's own values `paper_comparison`'s; their names are
+re-exported here.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 from typing import Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from edmo_jax.experiments import archive, stats, sweep as experiment
-from edmo_jax.experiments.sweep import Cell
+from edmo_jax.experiments import archive, store
+from edmo_jax.experiments.paper_comparison import (PAPER_FACTOR, paper_comparison, paper_error,
+                                                   paper_ratio)
+from edmo_jax.experiments.report_tables import (ABLATION_VARIANTS, EQUAL_EVALS, AtEvaluations,
+                                                Table, budget_label, details_csv,
+                                                equal_evals_csv, fmt, gamma_table, headline,
+                                                main_table, runs_csv, summaries)
+from edmo_jax.experiments.results import load as load_results
+from edmo_jax.experiments.spec import Budget, Cell
 
-ABLATION_VARIANTS = ("DMO", "LDMO", "DDMO", "BDMO", "LDDMO", "LBDMO", "DBDMO")
-
-
-def fmt(v: float) -> str:
-    """The paper's number format, 4 decimals in scientific notation (2.7061E+03)."""
-    if v is None or (isinstance(v, float) and np.isnan(v)):
-        return "nan"
-    return f"{float(v):.4E}"
-
-
-# ------------------------------------------------------------------------ the table
-class Table:
-    """Rows of (first column, second column, cells, bold flags), and a header."""
-
-    def __init__(self, header: List[str], caption: str = ""):
-        self.header = header
-        self.rows: List[tuple] = []  # (c0, c1, [cells], [bold], rule_before)
-        self.caption = caption
-
-    def add(self, c0: str, c1: str, cells: Sequence[str], bold=None, rule: bool = False):
-        bold = list(bold) if bold is not None else [False] * len(cells)
-        self.rows.append((c0, c1, list(cells), bold, rule))
-
-    def markdown(self) -> str:
-        out = ["| " + " | ".join(self.header) + " |",
-               "|" + "|".join(["---"] * 2 + ["---:"] * (len(self.header) - 2)) + "|"]
-        for c0, c1, cells, bold, _ in self.rows:
-            cs = [f"**{c}**" if b else c for c, b in zip(cells, bold)]
-            out.append("| " + " | ".join([c0, c1] + cs) + " |")
-        return "\n".join(out) + "\n"
-
-    def csv(self) -> str:
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(self.header)
-        for c0, c1, cells, _, _ in self.rows:
-            w.writerow([c0, c1] + cells)
-        return buf.getvalue()
-
-    def latex(self) -> str:
-        n = len(self.header) - 2
-        lines = [r"% requires \usepackage{booktabs}", r"\begin{table}[htbp]", r"\centering"]
-        if self.caption:
-            lines.append(r"\caption{" + _tex(self.caption) + "}")
-        lines += [r"\resizebox{\linewidth}{!}{%", r"\begin{tabular}{ll" + "r" * n + "}",
-                  r"\toprule",
-                  " & ".join(_tex(h) for h in self.header) + r" \\", r"\midrule"]
-        for c0, c1, cells, bold, rule in self.rows:
-            if rule:
-                lines.append(r"\midrule")
-            cs = [r"\textbf{" + _tex(c) + "}" if b else _tex(c) for c, b in zip(cells, bold)]
-            lines.append(" & ".join([_tex(c0), _tex(c1)] + cs) + r" \\")
-        lines += [r"\bottomrule", r"\end{tabular}}", r"\end{table}"]
-        return "\n".join(lines) + "\n"
+__all__ = [
+    "ABLATION_VARIANTS", "AtEvaluations", "EQUAL_EVALS", "PAPER_FACTOR", "Table",
+    "budget_label", "build", "details_csv", "equal_evals_csv", "fmt", "gamma_table",
+    "headline", "incomplete_message", "main_table", "paper_comparison", "paper_error",
+    "paper_ratio", "runs_csv", "source", "summaries", "summary_json",
+]
 
 
-def _tex(s: str) -> str:
-    rep = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
-           "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\^{}"}
-    return "".join(rep.get(ch, ch) for ch in str(s))
-
-
-def _best(values: Sequence[float]) -> List[bool]:
-    v = np.asarray(values, float)
-    if not np.isfinite(v).any():
-        return [False] * len(v)
-    m = np.nanmin(v)
-    return [bool(x == m) for x in v]
-
-
-# ---------------------------------------------------------------------- statistics
-class AtEvaluations(NamedTuple):
-    """One equal-evaluations comparison of the reference with another algorithm."""
-
-    budget: float  # E = min(median n_evals of the reference, of the other)
-    at: Optional[int]  # g: the grid count compared, the last <= E (None: none)
-    reference: np.ndarray  # (runs,) best-so-far errors at g
-    other: np.ndarray
-    test: Optional[stats.Comparison]  # None where a run had not started by g
-
-
-def budget_label(spec: dict) -> str:
-    """The budget at which the final errors compare the algorithms."""
-    b = experiment.Budget(**spec["budget"])
-    if b.evals_per_dim is not None:
-        return f"evaluation budget ({b.evals_per_dim} x D)"
-    if b.max_evals is not None:
-        return f"evaluation budget ({b.max_evals})"
-    return f"equal iterations (T = {b.max_iters})"
-
-
-EQUAL_EVALS = "equal evaluations"
-
-
-def _equal_evaluations(arc, dim: int, ref: str, labels, fns, paired: bool) -> dict:
-    med = {a: {f: float(np.median(arc.n_evals(a, f, dim))) for f in fns} for a in labels}
-    at = {}
-    for a in labels:
-        if a == ref:
-            continue
-        at[a] = {}
-        for f in fns:
-            e = min(med[ref][f], med[a][f])
-            g, er = arc.at_evaluations(ref, f, dim, e)
-            _, ea = arc.at_evaluations(a, f, dim, e)
-            ok = g is not None and not (np.isnan(er).any() or np.isnan(ea).any())
-            at[a][f] = AtEvaluations(e, g, er, ea,
-                                     stats.compare(er, ea, paired=paired) if ok else None)
-    return {"equal_evals": at,
-            "tally_evals": {a: stats.tally([x.test.sign for x in at[a].values() if x.test])
-                            for a in at},
-            "median_evals": {a: float(np.median([arc.n_evals(a, f, dim) for f in fns]))
-                             for a in labels}}
-
-
-def summaries(results, dim: int, paired: bool = True) -> dict:
-    """`stats.summary_table` of the final errors, and the equal-evaluations
-    comparisons ("equal_evals", "tally_evals") and median evaluations per run."""
-    arc = archive.of(results)
-    labels, fns = arc.complete(dim)
-    errors = {a: {f: arc.errors(a, f, dim) for f in fns} for a in labels}
-    ref = arc.reference if arc.reference in labels else labels[0]
-    s = stats.summary_table(errors, ref, paired=paired)
-    s.update(_equal_evaluations(arc, dim, ref, labels, fns, paired))
-    s["budget"] = budget_label(arc.spec)
-    return s
-
-
-def main_table(results, dim: int, summary: Optional[dict] = None) -> Table:
-    results = archive.of(results)
-    s = summary or summaries(results, dim)
-    labels, fns, ref = s["labels"], s["functions"], s["reference"]
-    suite = results.suite.upper()
-    t = Table(["Function", "Metric"] + labels,
-              caption=f"{suite}, D = {dim}: final error f - f* over {results.runs} runs")
-    for f in fns:
-        aves = [s["describe"][a][f].mean for a in labels]
-        stds = [s["describe"][a][f].std for a in labels]
-        t.add(f"{suite}-F{f}", "Ave", [fmt(v) for v in aves], _best(aves))
-        if results.runs > 1:
-            t.add("", "Std", [fmt(v) for v in stds], _best(stds))
-        else:  # one run has no spread: no number, nothing in bold
-            t.add("", "Std", ["—"] * len(labels))
-    fr = s["friedman"]
-    t.add("Friedman mean rank", s["budget"], [f"{r:.2f}" for r in fr.mean_ranks],
-          _best(fr.mean_ranks), rule=True)
-    t.add("Overall rank", s["budget"], [str(int(r)) for r in fr.overall], _best(fr.overall))
-    t.add("+/=/- (signed-rank)", s["budget"], [s["tally"].get(a, "—") if a != ref else "—"
-                                               for a in labels])
-    rs = {a: stats.tally([stats.compare(results.errors(ref, f, dim), results.errors(a, f, dim),
-                                        paired=False).sign for f in fns])
-          for a in labels if a != ref}
-    t.add("+/=/- (rank-sum)", s["budget"], [rs.get(a, "—") for a in labels])
-    t.add("+/=/- (signed-rank)", EQUAL_EVALS, [s["tally_evals"].get(a, "—") for a in labels])
-    t.add("Evaluations per run", "median", [f"{s['median_evals'][a]:.0f}" for a in labels])
-    t.add("Evaluations compared", EQUAL_EVALS + ", median", [
-        _median_compared(s["equal_evals"][a]) if a != ref else "—" for a in labels])
-    return t
-
-
-def details_csv(results, dim: int, summary: Optional[dict] = None) -> str:
-    """Per function and algorithm: best, worst, mean, median, std of the error,
-    the tests against the reference, evaluations and times."""
-    results = archive.of(results)
-    s = summary or summaries(results, dim)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["function", "algorithm", "best", "worst", "mean", "median", "std",
-                "p_signedrank", "sign_signedrank", "p_ranksum", "sign_ranksum",
-                "mean_evals", "compile_s", "run_s"])
-    ref = s["reference"]
-    for f in s["functions"]:
-        for a in s["labels"]:
-            d = s["describe"][a][f]
-            meta = results.cell(a, f, dim)[1]
-            if a == ref:
-                sr = rs = None
-            else:
-                sr = s["tests"][a][f]
-                rs = stats.compare(results.errors(ref, f, dim), results.errors(a, f, dim),
-                                   paired=False)
-            w.writerow([f, a] + [repr(x) for x in d] +
-                       ([f"{sr.p_value:.4g}", sr.sign, f"{rs.p_value:.4g}", rs.sign]
-                        if sr else ["", "", "", ""]) +
-                       [meta["n_evals"]["mean"], meta["compile_s"], meta["run_s"]])
-    return buf.getvalue()
-
-
-def runs_csv(results, dim: int) -> str:
-    """Every run's final error: function, algorithm, run, error."""
-    results = archive.of(results)
-    labels, fns = results.complete(dim)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["function", "algorithm", "run", "error"])
-    for f in fns:
-        for a in labels:
-            for r, e in enumerate(results.errors(a, f, dim)):
-                w.writerow([f, a, r, repr(float(e))])
-    return buf.getvalue()
-
-
-def equal_evals_csv(results, dim: int, summary: Optional[dict] = None) -> str:
-    """Per function and algorithm: the equal-evaluations comparison with the
-    reference (E, the grid count g compared, the median errors at g, the test)."""
-    results = archive.of(results)
-    s = summary or summaries(results, dim)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["function", "reference", "algorithm", "median_evals_reference",
-                "median_evals", "budget_E", "compared_at", "median_error_reference",
-                "median_error", "p_signedrank", "sign_signedrank"])
-    ref = s["reference"]
-    for f in s["functions"]:
-        for a, by_f in s["equal_evals"].items():
-            x = by_f[f]
-            w.writerow([f, ref, a, repr(float(np.median(results.n_evals(ref, f, dim)))),
-                        repr(float(np.median(results.n_evals(a, f, dim)))), repr(x.budget),
-                        "" if x.at is None else x.at,
-                        repr(float(np.median(x.reference))), repr(float(np.median(x.other))),
-                        f"{x.test.p_value:.4g}" if x.test else "",
-                        x.test.sign if x.test else "n/a"])
-    return buf.getvalue()
-
-
-def _median_compared(by_function: dict) -> str:
-    """The median over functions of the count g both were compared at."""
-    gs = [x.at for x in by_function.values() if x.test]
-    return f"{np.median(gs):.0f}" if gs else "—"
-
-
-def headline(results, dim: int, summary: Optional[dict] = None) -> str:
-    """The reference against each algorithm under both budgets, with the
-    evaluations each spent (one Markdown paragraph)."""
-    results = archive.of(results)
-    s = summary or summaries(results, dim)
-    ref, others = s["reference"], [a for a in s["labels"] if a != s["reference"]]
-    if not others:
-        return f"D = {dim}: one algorithm, no comparison."
-    ev = s["median_evals"]
-    n = len(s["functions"])
-    final = "; ".join(f"{a} {s['tally'][a]} ({ref} {ev[ref]:.0f}, {a} {ev[a]:.0f} "
-                      "evaluations per run)" for a in others)
-    at = []
-    for a in others:
-        skipped = sum(x.test is None for x in s["equal_evals"][a].values())
-        at.append(f"{a} {s['tally_evals'][a]} (both at a median of "
-                  f"{_median_compared(s['equal_evals'][a])} evaluations per run" +
-                  (f"; {skipped} functions not comparable" if skipped else "") + ")")
-    return (f"**D = {dim}, {ref} against each algorithm** (Wilcoxon signed-rank on the "
-            f"errors f - f*, +/=/- over {n} functions, '+': {ref} significantly better). "
-            f"At {s['budget']}: {final}. At {EQUAL_EVALS} (per function, both at the "
-            f"last grid count <= the smaller median n_evals): {'; '.join(at)}.")
-
-
-def gamma_table(results, dim: int, reference: str = "EDMO") -> Optional[Table]:
-    """Eq. 21, gamma = mean f(EDMO) / mean f(variant), for the variants present
-    (the paper's, on biased f: to set beside its Table 4 only), and the same
-    ratio of the mean errors f - f* (the comparison)."""
-    results = archive.of(results)
-    labels, fns = results.complete(dim)
-    variants = [a for a in labels if a != reference and a in ABLATION_VARIANTS]
-    if reference not in labels or not variants:
-        return None
-    t = Table(["Function", ""] + variants,
-              caption=f"Ablation factor gamma = f_{reference} / f_variant (Eq. 21, mean best "
-                      f"fitness f) and the same ratio of the mean errors f - f*, "
-                      f"{results.suite.upper()} D = {dim}")
-    suite = results.suite.upper()
-    gammas, ratios = [], []
-    for f in fns:
-        g = [stats.ablation_gamma(results.fitness(reference, f, dim), results.fitness(a, f, dim))
-             for a in variants]
-        r = [stats.ablation_gamma(results.errors(reference, f, dim), results.errors(a, f, dim))
-             for a in variants]
-        gammas.append(g)
-        ratios.append(r)
-        t.add(f"{suite}-F{f}", "gamma (f)", [f"{x:.2f}" for x in g],
-              [x == min(g) and len(g) > 1 for x in g])
-        t.add("", "gamma (f - f*)", [f"{x:.2f}" for x in r],
-              [x == min(r) and len(r) > 1 for x in r])
-    t.add("mean", "gamma (f)", [f"{x:.3f}" for x in np.mean(gammas, axis=0)], rule=True)
-    t.add("mean", "gamma (f - f*)", [f"{x:.3f}" for x in np.mean(ratios, axis=0)])
-    return t
-
-
-PAPER_FACTOR = 10.0  # "ours differs from the paper's by more than 10x" (issue 17)
-
-
-def paper_error(ave: float, optimum: float) -> tuple:
-    """The paper's mean error Ave - f*, and its uncertainty: half a unit of the
-    fifth significant digit, the precision the paper prints Ave to (2.7061E+03)."""
-    import math
-    resolution = 0.5 * 10.0 ** (math.floor(math.log10(abs(ave))) - 4) if ave else 0.0
-    return ave - optimum, resolution
-
-
-def paper_ratio(ours: float, paper: float, resolution: float) -> tuple:
-    """(ours / paper or None, within PAPER_FACTOR: True, False or None, remark).
-
-    A paper error within its printing resolution of 0 has no ratio: ours agrees if
-    it is below PAPER_FACTOR times that resolution. A paper value below f* by more
-    than the resolution is impossible (a defect of the table): no verdict."""
-    if paper < -resolution:
-        return None, None, "paper below f*"
-    if paper <= resolution:
-        return None, bool(ours <= PAPER_FACTOR * resolution), f"paper at f* (to {resolution:.0E})"
-    ratio = ours / paper
-    return ratio, bool(1.0 / PAPER_FACTOR <= ratio <= PAPER_FACTOR), ""
-
-
-def _paper_table(results, dim: int):
-    """(table name, {label: {F: (Ave, Std)}}) of the paper for this sweep, or None."""
-    from edmo_jax.experiments import paper_tables
-    if results.name in paper_tables.TABLES_BY_PRESET:
-        return paper_tables.TABLES_BY_PRESET[results.name]
-    return paper_tables.TABLES.get((results.suite, dim))
-
-
-def _paper_agreement(label: str, entries, suite: str) -> tuple:
-    """Rows `| label | F | ours | paper | ratio | remark |` of one algorithm, and its
-    summary [label, within, ours lower, median ratio, flag]; `entries`: (function,
-    our mean error, the paper's Ave, f*, suspect row) per function."""
-    rows, ratios = [], []
-    counted = within = lower = 0
-    for f, ours, ave, optimum, suspect in entries:
-        paper, res = paper_error(ave, optimum)
-        ratio, ok, remark = paper_ratio(ours, paper, res)
-        if suspect:
-            remark, ok = "; ".join(x for x in ("suspect row", remark) if x), None
-        elif ok is not None:
-            counted += 1
-            within += ok
-            lower += ours < paper
-            if ratio is not None:
-                ratios.append(ratio)
-        cell = "—" if ratio is None else f"{ratio:.3g}"
-        rows.append(f"| {label} | {suite}-F{f} | {fmt(ours)} | {fmt(paper)} | "
-                    f"{'**' + cell + '**' if ok is False else cell} | {remark} |")
-    far = counted - within
-    flag = (f"**ours differs by more than {PAPER_FACTOR:g}x on {far} of {counted}: to "
-            "investigate**" if far > counted / 2 else "")
-    return rows, [label, f"{within} of {counted}", f"{lower} of {counted}",
-                  f"{np.median(ratios):.3g}" if ratios else "—", flag]
-
-
-def paper_comparison(results, dim: int, summary: Optional[dict] = None) -> Optional[str]:
-    """Our mean final error next to the paper's (Tables 2, 5, 6, 7), on errors only.
-
-    For every algorithm of the sweep that the paper's table has, per function: our
-    mean error f - f*, the paper's Ave - f* (f* from the problem registry, the
-    suite's standard optimum, 100 F on CEC2017), and ours / paper. Per algorithm:
-    on how many functions the two agree within PAPER_FACTOR, and a flag where they
-    differ by more on most of them (issue 17 asks the report to investigate those).
-    Rows the paper_tables module marks suspect are shown but not counted. None where
-    the paper has no table for this sweep or shares no algorithm with it."""
-    from edmo_jax.experiments import paper_tables
-    import problems
-    found = _paper_table(results, dim)
-    if found is None:
-        return None
-    name, table = found
-    s = summary or summaries(results, dim)
-    common = [a for a in s["labels"] if a in table]
-    fns = [f for f in s["functions"] if all(f in table[a] for a in common)]
-    if not common or not fns:
-        return None
-    suite = results.suite.upper()
-    suspect = set(paper_tables.SUSPECT.get(name, ()))
-    optimum = {f: problems.make(results.suite, f, dim).optimum for f in fns}
-    rows, summary_rows = [], []
-    for a in common:
-        r, line = _paper_agreement(a, [(f, float(s["describe"][a][f].mean), table[a][f][0],
-                                        optimum[f], f in suspect) for f in fns], suite)
-        rows += r
-        summary_rows.append(line)
-    ours_m = [[s["describe"][a][f].mean for a in common] for f in fns]
-    paper_m = [[table[a][f][0] - optimum[f] for a in common] for f in fns]
-    b = results.spec["budget"]
-    caveat = ""
-    if (b["pop_size"], b["max_iters"], b["max_evals"], b["evals_per_dim"],
-            results.runs) != (50, 500, None, None, 30):
-        caveat = (f" Caution: this sweep's protocol ({experiment.Budget(**b).describe()}, "
-                  f"{results.runs} runs) is not the paper's (N = 50, T = 500, 30 runs).")
-    lines = [f"Mean final error f - f* over the runs, ours next to the paper's {name} "
-             f"({suite}, D = {dim}), whose error is its Ave minus f* (the suite's optimum "
-             f"from the problem registry), to half a unit of its fifth printed digit. "
-             f"ratio = ours / paper; agreement: the ratio within {PAPER_FACTOR:g}x either "
-             f"way (in bold where it is not).{caveat}", ""]
-    if name in paper_tables.NOTES:
-        lines += [f"Note: {paper_tables.NOTES[name]}" + (
-            f" Suspect rows ({len(suspect & set(fns))} here) are listed but not counted."
-            if suspect & set(fns) else ""), ""]
-    fo = stats.friedman(np.array(ours_m))
-    fp = stats.friedman(np.array(paper_m))
-    pf = ({} if results.name in paper_tables.TABLES_BY_PRESET else
-          paper_tables.FRIEDMAN.get((results.suite, dim), {}).get("Friedman average", {}))
-    lines += [f"| Algorithm | within {PAPER_FACTOR:g}x | ours lower | median ours/paper | "
-              "Friedman rank among these, ours | paper's | paper's Friedman average (of 15) | |",
-              "|---|---:|---:|---:|---:|---:|---:|---|"]
-    for r, ro, rp in zip(summary_rows, fo.mean_ranks, fp.mean_ranks):
-        lines.append("| " + " | ".join(r[:4] + [f"{ro:.2f}", f"{rp:.2f}",
-                                                 f"{pf[r[0]]:.2f}" if r[0] in pf else "—",
-                                                 r[4]]) + " |")
-    lines += ["", "| Algorithm | Function | ours | paper | ours / paper | |",
-              "|---|---|---:|---:|---:|---|"] + rows
-    return "\n".join(lines) + "\n"
-
-
-# --------------------------------------------------------------------------- build
 def _check_out(out: str) -> None:
     """The report's directory can be made: its nearest existing ancestor is a
     directory (one-line ValueError otherwise, before anything is written)."""
@@ -526,7 +119,7 @@ def source(root: str, reference: Optional[str] = None):
     path = archive.locate(root)
     if path is not None:
         return archive.load(path, reference), None
-    return None, experiment.load(root, reference)
+    return None, load_results(root, reference)
 
 
 def _study_kind(path: str) -> Optional[str]:
@@ -537,6 +130,15 @@ def _study_kind(path: str) -> Optional[str]:
     except ValueError:
         return None
     return None if kind == "sweep" else kind
+
+
+class _Figures(NamedTuple):
+    """Which figures a report draws, and how it saves them."""
+
+    formats: Sequence[str]
+    convergence_x: Sequence[str]
+    per_function: bool
+    dpi: int
 
 
 def build(root: str, out: Optional[str] = None, plots: bool = True,
@@ -557,6 +159,27 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
     """
     arc, cells = source(root, reference)
     out = out or (root if arc is None else os.path.dirname(arc.root) or ".")
+    incomplete = _refuse_early(root, out, arc, cells, partial)
+    path = _place_archive(arc, cells, out)
+    results = archive.load(path, reference)
+    written = {"archive": [path], "tables": [], "plots": [], "report": []}
+    md = _preamble(results, extra_text)
+    if incomplete:
+        md += _partial_section(results)
+    heads = _complete_summaries(results)
+    if heads:
+        md += ["## Headline", ""] + [headline(results, d, s) + "\n" for d, s in heads.items()]
+    figures = _Figures(formats, convergence_x, per_function_plots, dpi) if plots else None
+    for dim in results.dims:
+        md += _dimension_section(results, dim, heads.get(dim), out, written, figures)
+    written["report"].append(_write(os.path.join(out, "report.md"), "\n".join(md)))
+    return written
+
+
+def _refuse_early(root: str, out: str, arc, cells, partial: bool) -> Optional[str]:
+    """Refuse, before anything is written, an output directory that cannot be made,
+    an incomplete sweep (unless `partial`), a study's archive, and an output whose
+    archive is a study's; returns the incomplete message (None: complete)."""
     _check_out(out)
     incomplete = incomplete_message(root if arc is None else arc.root, arc or cells)
     if incomplete and not partial:
@@ -568,17 +191,26 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
     if arc is None and _study_kind(path):
         raise ValueError(f"{path} is a {_study_kind(path)} archive: writing a sweep report "
                          "here would replace it; give another --out")
+    return incomplete
+
+
+def _place_archive(arc, cells, out: str) -> str:
+    """The report's archive in `out`: packed from the cells, or a copy of the archive
+    read (nothing is written where it is that file already); returns its path."""
+    path = os.path.join(out, archive.FILE)
     if arc is None:
         archive.save(archive.pack(cells), path)
     elif not (os.path.exists(path) and os.path.samefile(path, arc.root)):
         data = open(arc.root, "rb").read()
         os.makedirs(out, exist_ok=True)
-        experiment._atomic_write(path, lambda fh: fh.write(data))
-    results = archive.load(path, reference)
-    written = {"archive": [path], "tables": [], "plots": [], "report": []}
+        store.atomic_write(path, lambda fh: fh.write(data))
+    return path
+
+
+def _preamble(results, extra_text: str) -> List[str]:
+    """The report's title, protocol, how to read its tests, and the time it took."""
     spec = results.spec
-    b = spec["budget"]
-    budget = experiment.Budget(**b).describe()
+    budget = Budget(**spec["budget"]).describe()
     tm = _timing(results)
     md = [f"# {results.name or 'Sweep'}: {results.suite.upper()}, D = "
           f"{', '.join(map(str, results.dims))}", ""]
@@ -601,80 +233,109 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
            f"{_devices(results)}).", ""]
     if extra_text:
         md += [extra_text.rstrip(), ""]
-    if incomplete:
-        md += _partial_section(results)
+    return md
+
+
+def _complete_summaries(results) -> Dict[int, dict]:
+    """`summaries` of every dimension that has complete functions."""
     heads = {}
     for dim in results.dims:
         labels, fns = results.complete(dim)
         if labels and fns:
             heads[dim] = summaries(results, dim)
-    if heads:
-        md += ["## Headline", ""] + [headline(results, d, s) + "\n" for d, s in heads.items()]
-    for dim in results.dims:
-        labels, fns = results.complete(dim)
-        if not labels or not fns:
-            md += [f"No complete cells at D = {dim} yet.", ""]
-            continue
-        s = heads[dim]
-        t = main_table(results, dim, s)
-        stem = os.path.join(out, "tables", f"summary_D{dim}")
-        written["tables"] += [_write(stem + ".md", t.markdown()), _write(stem + ".csv", t.csv()),
-                              _write(stem + ".tex", t.latex())]
-        written["tables"].append(_write(os.path.join(out, "tables", f"details_D{dim}.csv"),
-                                        details_csv(results, dim, s)))
-        written["tables"].append(_write(os.path.join(out, "tables", f"runs_D{dim}.csv"),
-                                        runs_csv(results, dim)))
-        written["tables"].append(_write(os.path.join(out, "tables", f"equal_evals_D{dim}.csv"),
-                                        equal_evals_csv(results, dim, s)))
-        md += [f"## D = {dim}: final error, mean (Ave) and std over runs", "", t.markdown()]
-        fr = s["friedman"]
-        if fr.p_value is not None:
-            md.append(f"Friedman test over {len(fns)} functions and {len(labels)} algorithms: "
-                      f"chi2 = {fr.statistic:.2f}, p = {fr.p_value:.3g}.")
-        else:
-            md.append("Friedman test: needs at least 3 algorithms and 2 functions.")
-        md.append("")
-        md.append("Mean evaluations per run: " + ", ".join(
-            f"{a} {np.mean([results.cell(a, f, dim)[1]['n_evals']['mean'] for f in fns]):.0f}"
-            for a in labels) + ".")
-        md.append("")
-        g = gamma_table(results, dim, results.reference)
-        if g is not None:
-            gs = os.path.join(out, "tables", f"gamma_D{dim}")
-            written["tables"] += [_write(gs + ".md", g.markdown()), _write(gs + ".csv", g.csv()),
-                                  _write(gs + ".tex", g.latex())]
-            md += [f"### Ablation factor gamma (Eq. 21), D = {dim}", "",
-                   "gamma (f) = mean f(EDMO) / mean f(variant) with f the best fitness, as "
-                   "the paper (f > 0 on CEC suites), to set beside the paper's Table 4 only: "
-                   "with the CEC biases (100 F) it is close to 1 wherever the errors are "
-                   "small next to the bias. gamma (f - f*) is the same ratio of the mean "
-                   "errors, the comparison. gamma < 1: the variant is worse than EDMO (at "
-                   f"{s['budget']}).", "", g.markdown()]
-        pc = paper_comparison(results, dim, s)
-        if pc:
-            md += [f"### Against the paper, D = {dim}", "", pc]
-        if plots:
-            from edmo_jax.experiments import plots as P
-            pdir = os.path.join(out, "plots")
-            fig = P.friedman_bar(labels, fr.mean_ranks,
-                                 f"{results.suite.upper()} D = {dim}: Friedman mean rank")
-            written["plots"] += P.save(fig, os.path.join(pdir, f"friedman_D{dim}"), formats, dpi)
-            for x in convergence_x:
-                fig = P.convergence_grid(results, dim, x, functions=fns, labels=labels)
-                written["plots"] += P.save(fig, os.path.join(pdir, f"convergence_{x}_D{dim}"),
-                                           formats, dpi)
-            fig = P.boxplot_grid(results, dim, functions=fns, labels=labels)
-            written["plots"] += P.save(fig, os.path.join(pdir, f"box_D{dim}"), formats, dpi)
-            if per_function_plots:
-                for f in fns:
-                    written["plots"] += P.save(P.convergence(results, f, dim, labels=labels),
-                                               os.path.join(pdir, f"convergence_D{dim}_F{f}"),
-                                               formats, dpi)
-            md += [f"![Friedman ranks](plots/friedman_D{dim}.png)", "",
-                   f"![Convergence](plots/convergence_iterations_D{dim}.png)", "",
-                   f"![Final errors](plots/box_D{dim}.png)", ""]
-    written["report"].append(_write(os.path.join(out, "report.md"), "\n".join(md)))
-    return written
+    return heads
+
+
+def _dimension_section(results, dim: int, s: Optional[dict], out: str,
+                       written: Dict[str, List[str]], figures: Optional[_Figures]) -> List[str]:
+    """The section of one dimension: its tables written (their paths added to
+    `written`), the text around them, the gamma table, the paper comparison, the
+    figures (none when `figures` is None)."""
+    labels, fns = results.complete(dim)
+    if not labels or not fns:
+        return [f"No complete cells at D = {dim} yet.", ""]
+    t = main_table(results, dim, s)
+    written["tables"] += _write_tables(results, dim, s, t, out)
+    md = [f"## D = {dim}: final error, mean (Ave) and std over runs", "", t.markdown()]
+    md += [_friedman_line(s["friedman"], fns, labels), ""]
+    md += [_mean_evaluations_line(results, dim, labels, fns), ""]
+    md += _gamma_section(results, dim, s, out, written)
+    pc = paper_comparison(results, dim, s)
+    if pc:
+        md += [f"### Against the paper, D = {dim}", "", pc]
+    if figures is not None:
+        md += _figures_section(results, dim, labels, fns, s["friedman"], out, written, figures)
+    return md
+
+
+def _write_table(stem: str, table: Table) -> List[str]:
+    """`table` as `<stem>.md`, `.csv` and `.tex`; returns the paths."""
+    return [_write(stem + ".md", table.markdown()), _write(stem + ".csv", table.csv()),
+            _write(stem + ".tex", table.latex())]
+
+
+def _write_tables(results, dim: int, s: dict, t: Table, out: str) -> List[str]:
+    """tables/: the summary (the main table `t`), details, runs and equal_evals of `dim`."""
+    tables = os.path.join(out, "tables")
+    return _write_table(os.path.join(tables, f"summary_D{dim}"), t) + [
+        _write(os.path.join(tables, f"details_D{dim}.csv"), details_csv(results, dim, s)),
+        _write(os.path.join(tables, f"runs_D{dim}.csv"), runs_csv(results, dim)),
+        _write(os.path.join(tables, f"equal_evals_D{dim}.csv"), equal_evals_csv(results, dim, s))]
+
+
+def _friedman_line(fr, fns, labels) -> str:
+    if fr.p_value is not None:
+        return (f"Friedman test over {len(fns)} functions and {len(labels)} algorithms: "
+                f"chi2 = {fr.statistic:.2f}, p = {fr.p_value:.3g}.")
+    return "Friedman test: needs at least 3 algorithms and 2 functions."
+
+
+def _mean_evaluations_line(results, dim: int, labels, fns) -> str:
+    return "Mean evaluations per run: " + ", ".join(
+        f"{a} {np.mean([results.cell(a, f, dim)[1]['n_evals']['mean'] for f in fns]):.0f}"
+        for a in labels) + "."
+
+
+def _gamma_section(results, dim: int, s: dict, out: str,
+                   written: Dict[str, List[str]]) -> List[str]:
+    """The ablation factor's table (written to tables/gamma_D<dim>.*) and its text,
+    where the sweep has EDMO and ablation variants; else nothing."""
+    g = gamma_table(results, dim, results.reference)
+    if g is None:
+        return []
+    written["tables"] += _write_table(os.path.join(out, "tables", f"gamma_D{dim}"), g)
+    return [f"### Ablation factor gamma (Eq. 21), D = {dim}", "",
+            "gamma (f) = mean f(EDMO) / mean f(variant) with f the best fitness, as "
+            "the paper (f > 0 on CEC suites), to set beside the paper's Table 4 only: "
+            "with the CEC biases (100 F) it is close to 1 wherever the errors are "
+            "small next to the bias. gamma (f - f*) is the same ratio of the mean "
+            "errors, the comparison. gamma < 1: the variant is worse than EDMO (at "
+            f"{s['budget']}).", "", g.markdown()]
+
+
+def _figures_section(results, dim: int, labels, fns, fr, out: str,
+                     written: Dict[str, List[str]], figures: _Figures) -> List[str]:
+    """plots/: the Friedman ranks, the convergence grids, the final errors' boxes (and
+    one convergence figure per function if asked); returns the report's links."""
+    from edmo_jax.experiments import plots as P
+    pdir = os.path.join(out, "plots")
+
+    def save(fig, name: str) -> None:
+        written["plots"] += P.save(fig, os.path.join(pdir, name), figures.formats, figures.dpi)
+
+    save(P.friedman_bar(labels, fr.mean_ranks,
+                        f"{results.suite.upper()} D = {dim}: Friedman mean rank"),
+         f"friedman_D{dim}")
+    for x in figures.convergence_x:
+        save(P.convergence_grid(results, dim, x, functions=fns, labels=labels),
+             f"convergence_{x}_D{dim}")
+    save(P.boxplot_grid(results, dim, functions=fns, labels=labels), f"box_D{dim}")
+    if figures.per_function:
+        for f in fns:
+            save(P.convergence(results, f, dim, labels=labels), f"convergence_D{dim}_F{f}")
+    return [f"![Friedman ranks](plots/friedman_D{dim}.png)", "",
+            f"![Convergence](plots/convergence_iterations_D{dim}.png)", "",
+            f"![Final errors](plots/box_D{dim}.png)", ""]
 
 
 def _devices(results) -> str:

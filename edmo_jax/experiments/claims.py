@@ -17,12 +17,9 @@ read-merge-write of the manifest; a lock whose holder died expires the same way.
 Times are compared with this host's clock: hosts sharing a directory need clocks
 within `timeout_s` of each other (NTP is enough for the default five minutes).
 
-Workers are for separate machines, not for sharing one machine's cores (workers
-pinned to disjoint cores were not measured): each process runs XLA's CPU thread
-pool over all of them, and two workers on the same 2 cores took 1.4-1.8x the wall
-time of one worker per function of the D = 100 protocol (neighbouring functions;
-CMA-ES's and LSHADE-cnEpSin's cells, about as costly on every function, took about
-10x each; docs/benchmarks.md, "Two shared workers on one 2-core machine").
+Workers are for separate machines, not for sharing one machine's cores: each
+process runs XLA's CPU thread pool over all of them, so two workers on one machine
+slow each other's cells down (docs/benchmarks.md).
 """
 
 from __future__ import annotations

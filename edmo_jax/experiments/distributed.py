@@ -44,9 +44,9 @@ AXIS = "runs"
 # last bits alone, in a batch of 30, or as one of 15 runs on each of two devices,
 # and these optimizers amplify a last-bit difference into another trajectory.
 # Keeping YNNPACK for dots only (whose results do not depend on the row count)
-# leaves XLA's own sequential reductions, which do not; it was no slower here
-# (docs/benchmarks.md, "Experiments"). A per-compilation option, not a global
-# flag: user code that calls jax.jit itself is not affected.
+# leaves XLA's own sequential reductions, which do not, at no cost in speed
+# (docs/benchmarks.md). A per-compilation option, not a global flag: user code
+# that calls jax.jit itself is not affected.
 CPU_COMPILER_OPTIONS = {"xla_cpu_experimental_ynn_fusion_type": "LIBRARY_FUSION_TYPE_DOT"}
 
 

@@ -38,8 +38,7 @@ def _title(results, function: int, dim: int) -> str:
 def _set_title(ax, text: str) -> None:
     # y given, so matplotlib does not measure every tick label of the figure again
     # to see whether the title must move up (nothing is drawn above these axes: the
-    # same pixels; `edmo run`'s report 1.22x faster, docs/benchmarks.md, "Cold
-    # `edmo run`, twelfth session").
+    # same pixels, drawn faster; docs/benchmarks.md).
     ax.set_title(text, y=1.0)
 
 
@@ -156,8 +155,8 @@ def save(fig, stem: str, formats: Sequence[str] = ("png", "pdf"), dpi: int = 110
     """Write `fig` as `<stem>.<fmt>` for each format; returns the paths.
 
     The layout is computed for the first format and kept for the others: the
-    constrained layout measures every tick label again at each draw (`edmo run`'s
-    report: 12.6 s against 10.9 s, docs/benchmarks.md, "Cold `edmo run`")."""
+    constrained layout measures every tick label again at each draw
+    (docs/benchmarks.md)."""
     os.makedirs(os.path.dirname(stem) or ".", exist_ok=True)
     paths = []
     for fmt in formats:

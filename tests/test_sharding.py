@@ -11,6 +11,7 @@ import chex
 import pytest
 
 from edmo_jax.experiments import sweep as ex
+from test_experiment_helpers import tiny_sweep  # noqa: F401  (SWEEPS are eval-ed here)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)

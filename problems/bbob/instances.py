@@ -47,6 +47,7 @@ MAX_INSTANCE = (2**31 - 2 - 1_000_000 - 24) // 10_000
 
 # Function-specific constants of COCO's bbob code, named so a test can plant a wrong one.
 SCHWEFEL_XOPT = 4.2096874637  # f20: |xopt_i| = 0.5 * this
+SCHWEFEL_RAW_BEST = 420.96874633  # f20: the minimiser COCO states for its raw function
 LUNACEK_MU0 = 2.5  # f24
 GALLAGHER = {101: (10.0, 5.0, math.sqrt(1000.0)), 21: (9.8, 4.9, 1000.0)}  # peaks: b, c, cond_0
 
@@ -254,10 +255,15 @@ def _gallagher(seed: int, dim: int, peaks: int) -> Dict[str, np.ndarray]:
 def best_parameter(function: int, dim: int, instance: int) -> np.ndarray:
     """The minimiser COCO states (its `best_parameter`): `xopt` for most functions;
     the corner `5 sign(xopt)` for f5; `R^T 1 / (2 s)` for f9 and f19 (their z is
-    `s R x + 1/2`, the optimum `z = 1`); `1.25 sign` for f24."""
+    `s R x + 1/2`, the optimum `z = 1`); `1.25 sign` for f24; for f20, the raw
+    function's 420.96874633 carried back through the shifts and scalings (COCO's
+    conditioning and z-hat leave it as it is), `4.2096874633 / 2 sign` up to rounding,
+    where xopt is `4.2096874637 / 2 sign`."""
     p = derive(function, dim, instance)
     if function == 5:
         return p["bp"]
+    if function == 20:
+        return p["sign"] * ((SCHWEFEL_RAW_BEST / 100.0 - p["two_abs"]) + p["two_abs"]) / 2.0
     if function in (9, 19):
         scale = max(1.0, math.sqrt(dim) / 8.0)
         # f9 sums the columns of R, f19 those of s R (it scales R in place first)

@@ -29,6 +29,7 @@ import pytest
 import fast_compile
 import problems
 from problems.bbob import DIMS, FUNCTIONS, MAX_INSTANCE, best_parameter, instances
+from problems.core import generic_axis_perturbations
 
 cocoex = pytest.importorskip("cocoex")
 
@@ -141,6 +142,34 @@ def test_planted_wrong_gallagher_peak_fails(suite, monkeypatch):
     assert worst_ratio(suite, 21, dims=(3,), which=lambda d: (2,))[0] > 1.0
 
 
+# checked to 1e-13 of the terms, not to the last bit: compiled cheaply
+_axis = fast_compile.jit(lambda p, x, d: p.axis_perturbations(x, d))
+_points_axis = fast_compile.jit(lambda p, x, d: generic_axis_perturbations(p, x, d))
+
+
+@pytest.mark.parametrize("function", FUNCTIONS)
+def test_structured_axis_path(function):
+    """f1-f5 (separable) update one coordinate's term per perturbed point; their values
+    are those of the 2D explicit points. The others have no structured path."""
+    p = problems.make("bbob", function, dim=5)
+    if function > 5:
+        assert p.axis_objective is None
+        return
+    for dim in (2, 5, 40):
+        p = problems.make("bbob", function, dim=dim, instance=dim)
+        rng = np.random.default_rng(dim)
+        x = rng.uniform(-6.0, 6.0, (4, dim))  # outside the box too: the penalty of f4
+        x[0] = best_parameter(function, dim, dim)
+        delta = rng.uniform(1e-7, 0.7, dim)
+        delta[1] = 0.0  # no step: f(x) itself
+        got = np.asarray(_axis(p, x, delta))
+        want = np.asarray(_points_axis(p.replace(axis_objective=None), x, delta))
+        scale = np.abs(want - p.optimum) + abs(p.optimum)
+        assert np.all(np.abs(got - want) <= 1e-13 * scale), (dim, np.abs(got - want) / scale)
+        np.testing.assert_allclose(got[:, :, 1], np.asarray(p(x))[None, :].repeat(2, 0),
+                                   rtol=1e-13)
+
+
 def test_seeds_and_generators():
     """The legacy generator's first numbers (Park-Miller from seed 1 behind the shuffle
     table) and the derivations' invariants."""
@@ -157,15 +186,16 @@ def test_seeds_and_generators():
     assert instances.fopt(18, 5) == instances.fopt(17, 5)  # f18 has f17's seeds
 
 
-def test_batched_jit_and_vmap():
-    p = problems.make("bbob", 16, dim=10, instance=3)
+@pytest.mark.parametrize("function", [3, 16])  # with and without an axis objective
+def test_batched_jit_and_vmap(function):
+    p = problems.make("bbob", function, dim=10, instance=3)
     x = np.random.default_rng(0).uniform(-5, 5, (4, 3, 10))
     f = p(x)
     assert f.shape == (4, 3) and f.dtype == np.float64
     flat = jax.jit(jax.vmap(lambda xi: p(xi)))(x.reshape(12, 10))
     np.testing.assert_allclose(np.asarray(flat).reshape(4, 3), f, rtol=1e-13)
     # the instances differ in their leaves only: one structure, one compiled program
-    q = problems.make("bbob", 16, dim=10, instance=4)
+    q = problems.make("bbob", function, dim=10, instance=4)
     strip = lambda prob: prob.replace(name="", optimum=None)  # noqa: E731
     assert (jax.tree_util.tree_structure(strip(p)) == jax.tree_util.tree_structure(strip(q)))
     assert p.optimum != q.optimum and "i3" in p.name and "i4" in q.name

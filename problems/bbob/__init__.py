@@ -15,6 +15,11 @@ the shift `xopt`, the rotations and the function-specific constants) are derived
 the host exactly as COCO derives them (problems/bbob/instances.py) and are the
 Problem's params, so the instances of one function and dimension share one compiled
 program; `best_parameter(function, dim, instance)` is the minimiser COCO states.
+The separable f1-f5 have a structured path for the finite differences of BDFSS
+(`Problem.axis_perturbations`): an O(D) update of one coordinate's term per perturbed
+point instead of O(D^2) (`functions.Axis`). The others take the generic 2D
+points: their first stage (one matrix) is cheap next to their nonlinear tails, so
+evaluating that stage once per point was measured no faster (docs/bbob.md).
 tests/test_bbob.py compares every function in every dimension with `cocoex`;
 docs/bbob.md gives the agreement reached per function.
 """
@@ -25,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from problems.bbob import instances
-from problems.bbob.functions import SPECS, Objective
+from problems.bbob.functions import SPECS, Axis, Objective, local
 from problems.bbob.instances import MAX_INSTANCE, best_parameter
 from problems.core import Problem
 from problems.registry import register
@@ -58,6 +63,7 @@ def build(function: int, dim: int, instance: int = 1) -> Problem:
         function=function,
         dim=dim,
         optimum=float(params["fopt"]),
+        axis_objective=Axis(function) if local(spec) else None,
         differentiable=spec.differentiable,
     )
 

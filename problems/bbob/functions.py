@@ -9,10 +9,10 @@ reproduced and noted per function.
 Every function is written as a first stage of affine maps `u = A (x - s) + b` of the
 point (`Affine`: a rotation, a diagonal or the identity, computed once) followed by a
 *tail* that acts on the last axis of `x` and of each `u`: `tail(p, x[..., D], u_1[...,
-D], ...) -> f[...]`. The objective is `tail(p, x, *maps(x))`; the structured path of
-the finite differences (problems/bbob/axis.py) reuses the same tail on the images
-`u +/- delta_k A[:, k]` of the perturbed points, which need no further product with
-`A`. The instance's arrays `p` (problems/bbob/instances.py) are pytree leaves,
+D], ...) -> f[...]`. The objective is `tail(p, x, *maps(x))`. The separable functions
+f1-f5 have `Separable` tails, sums of per-coordinate statistics, from which
+`Axis` (the Problem's `axis_objective`, the structured path of BDFSS's
+finite differences) updates one coordinate's term per perturbed point. The instance's arrays `p` (problems/bbob/instances.py) are pytree leaves,
 `fopt` included, so the instances of one (function, dimension) share one compiled
 program.
 
@@ -65,16 +65,24 @@ def t_asy(x, coef):
     return jnp.where(pos, jnp.power(safe, 1.0 + coef * jnp.sqrt(safe)), x)
 
 
+def _pen_terms(x):
+    excess = jnp.maximum(jnp.abs(x) - 5.0, 0.0)
+    return excess * excess
+
+
 def f_pen(x):
     """The boundary penalty `sum max(0, |x_i| - 5)^2` over the last axis."""
-    excess = jnp.maximum(jnp.abs(x) - 5.0, 0.0)
-    return jnp.sum(excess * excess, axis=-1)
+    return jnp.sum(_pen_terms(x), axis=-1)
+
+
+def _rastrigin_from(n, sum_cos, sum_sq):
+    """COCO's f_rastrigin_raw from its sums: `10 (D - sum cos(2 pi z_i)) + sum z_i^2`."""
+    return 10.0 * (n - sum_cos) + sum_sq
 
 
 def _rastrigin(z):
-    """`10 (D - sum cos(2 pi z_i)) + sum z_i^2` (COCO's f_rastrigin_raw)."""
-    n = z.shape[-1]
-    return 10.0 * (n - jnp.sum(jnp.cos(TWO_PI * z), axis=-1)) + jnp.sum(z * z, axis=-1)
+    return _rastrigin_from(z.shape[-1], jnp.sum(jnp.cos(TWO_PI * z), axis=-1),
+                           jnp.sum(z * z, axis=-1))
 
 
 def _weighted_squares(z, w):
@@ -117,11 +125,8 @@ class Affine(NamedTuple):
         return u + self.offset if self.offset else u
 
     def steps(self, p, delta):
-        """`(D, D)`: row k is `u(x + delta_k e_k) - u(x) = delta_k A[:, k]`."""
-        d = delta * p[self.diag] if self.diag else delta
-        if self.matrix:
-            return d[:, None] * p[self.matrix].T
-        return jnp.diag(d)
+        """`u(x + delta_k e_k) - u(x) = delta_k A_kk` of a diagonal map (no matrix)."""
+        return delta * p[self.diag] if self.diag else delta
 
 
 SHIFTED = Affine(shift="xopt")
@@ -132,37 +137,66 @@ MIXED = Affine(matrix="M", shift="xopt")  # M = R Lambda Q or another product
 # ---------------------------------------------------------------------------------
 # The tails, one per function: (p, x, u...) -> f over the last axis
 # ---------------------------------------------------------------------------------
-def sphere(p, x, u):
-    """f1, sphere: `||z||^2 + fopt`, `z = x - xopt`."""
-    return jnp.sum(u * u, axis=-1) + p["fopt"]
+class Separable(NamedTuple):
+    """A tail `combine(p, D, S)` of the sums `S = sum_i stats(p, x_i, u_i)` of
+    per-coordinate statistics (`stats -> (..., D, m)`, coordinate i reading only x_i,
+    u_i and the i-th entries of p): a step along e_k changes only row k, which the
+    structured finite differences use (`Objective.axis`)."""
+
+    stats: Callable
+    combine: Callable
+
+    def __call__(self, p, x, u):
+        return self.combine(p, x.shape[-1], jnp.sum(self.stats(p, x, u), axis=-2))
 
 
-def ellipsoid(p, x, u):
-    """f2 (u = x - xopt) and f10 (u = R (x - xopt)), ellipsoidal:
-    `sum 10^(6 (i-1)/(D-1)) z_i^2 + fopt`, `z = T_osz(u)`."""
-    return _weighted_squares(t_osz(u), p["w"]) + p["fopt"]
+def _sum_plus_fopt(p, n, s):
+    return s[..., 0] + p["fopt"]
 
 
-def rastrigin(p, x, u):
-    """f3, Rastrigin: `z = Lambda^10 T_asy^0.2(T_osz(x - xopt))`."""
-    return _rastrigin(p["lam"] * t_asy(t_osz(u), p["asy"])) + p["fopt"]
+def _rastrigin_plus_fopt(p, n, s):
+    return _rastrigin_from(n, s[..., 0], s[..., 1]) + p["fopt"]
 
 
-def bueche_rastrigin(p, x, u):
-    """f4, Bueche-Rastrigin: `z_i = s_i T_osz(x_i - xopt_i)`, `s_i = 10^(i/(2(D-1)))`,
-    times 10 where z_i > 0 and i is odd (1-based; COCO: even 0-based indices);
-    `+ 100 f_pen(x) + fopt`. COCO also takes `xopt_i = |xopt_i|` at those indices
-    (its legacy code; not in the definitions' text), done in instances.py."""
+def _cos_sq(z):
+    return jnp.stack([jnp.cos(TWO_PI * z), z * z], axis=-1)
+
+
+# f1, sphere: `||z||^2 + fopt`, `z = x - xopt`.
+sphere = Separable(lambda p, x, u: (u * u)[..., None], _sum_plus_fopt)
+
+# f2 (u = x - xopt) and f10 (u = R (x - xopt)), ellipsoidal: `sum 10^(6 (i-1)/(D-1))
+# z_i^2 + fopt`, `z = T_osz(u)`, each term as C's `(w_i z_i) z_i`.
+def _ellipsoid_stats(p, x, u):
+    z = t_osz(u)
+    return (p["w"] * z * z)[..., None]
+
+
+ellipsoid = Separable(_ellipsoid_stats, _sum_plus_fopt)
+
+# f3, Rastrigin: `z = Lambda^10 T_asy^0.2(T_osz(x - xopt))`.
+rastrigin = Separable(lambda p, x, u: _cos_sq(p["lam"] * t_asy(t_osz(u), p["asy"])),
+                      _rastrigin_plus_fopt)
+
+
+def _bueche_stats(p, x, u):
     t = t_osz(u)
     z = jnp.where(t > 0.0, p["fac_pos"], p["fac"]) * t
-    return _rastrigin(z) + p["fopt"] + 100.0 * f_pen(x)
+    return jnp.concatenate([_cos_sq(z), _pen_terms(x)[..., None]], axis=-1)
 
 
-def linear_slope(p, x, u):
-    """f5, linear slope: `sum 5 |s_i| - s_i z_i`, `z_i = x_i` where `x_i xopt_i < 25`
-    (COCO's xopt: the corner `5 sign`), else `xopt_i`; `s_i = sign 10^((i-1)/(D-1))`."""
-    z = jnp.where(u * p["bp"] < 25.0, u, p["bp"])
-    return jnp.sum(p["s5"] - p["s"] * z, axis=-1) + p["fopt"]
+# f4, Bueche-Rastrigin: `z_i = s_i T_osz(x_i - xopt_i)`, `s_i = 10^(i/(2(D-1)))`, times
+# 10 where z_i > 0 and i is odd (1-based; COCO: even 0-based indices); `+ 100 f_pen(x)
+# + fopt`. COCO also takes `xopt_i = |xopt_i|` at those indices (its legacy code; not
+# in the definitions' text), done in instances.py.
+bueche_rastrigin = Separable(
+    _bueche_stats, lambda p, n, s: _rastrigin_plus_fopt(p, n, s) + 100.0 * s[..., 2])
+
+# f5, linear slope: `sum 5 |s_i| - s_i z_i`, `z_i = x_i` where `x_i xopt_i < 25` (COCO's
+# xopt: the corner `5 sign`), else `xopt_i`; `s_i = sign 10^((i-1)/(D-1))`.
+linear_slope = Separable(
+    lambda p, x, u: (p["s5"] - p["s"] * jnp.where(u * p["bp"] < 25.0, u, p["bp"]))[..., None],
+    _sum_plus_fopt)
 
 
 def attractive_sector(p, x, u):
@@ -354,6 +388,12 @@ SPECS: Dict[int, Spec] = {
 }
 
 
+def local(spec: Spec) -> bool:
+    """Whether f(x +/- delta_k e_k) is a local update of f(x): a separable tail on one
+    diagonal first stage (f1-f5)."""
+    return isinstance(spec.tail, Separable) and len(spec.maps) == 1 and not spec.maps[0].matrix
+
+
 @dataclasses.dataclass(frozen=True)
 class Objective:
     """The static objective of bbob f`function` (its instance data are the params)."""
@@ -363,3 +403,28 @@ class Objective:
     def __call__(self, p, x):
         spec = SPECS[self.function]
         return spec.tail(p, x, *(m(p, x) for m in spec.maps))
+
+
+@dataclasses.dataclass(frozen=True)
+class Axis:
+    """The static axis objective of a separable bbob f`function` (`local`): `(p, x,
+    delta) -> f(x + delta_k e_k), f(x - delta_k e_k)` for every k, `(D,)` each.
+
+    A step along e_k changes only row k of the function's statistics, so each
+    perturbed value is the sums without row k plus row k at `x_k +/- delta_k`: O(D)
+    per point instead of the O(D^2) of the 2D points. (A dataclass rather than a bound
+    method: bound methods compare by the identity of their object, so every instance
+    would have its own pytree structure and its own compiled program.)"""
+
+    function: int
+
+    def __call__(self, p, x, delta):
+        spec = SPECS[self.function]
+        tail, first = spec.tail, spec.maps[0]
+        t, u = first.steps(p, delta), first(p, x)
+        base = tail.stats(p, x, u)  # (D, m)
+        rest = jnp.sum(base, axis=0) - base  # the sums without row k
+        n = x.shape[-1]
+        plus = tail.combine(p, n, rest + tail.stats(p, x + delta, u + t))
+        minus = tail.combine(p, n, rest + tail.stats(p, x - delta, u - t))
+        return plus, minus

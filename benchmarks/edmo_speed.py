@@ -58,8 +58,14 @@ def _free_axis(params, x, delta):
     return zero, zero
 
 
+def gumbel_roulette(key, fitness, n_draws: int):
+    """`dmo.alpha_roulette`'s distribution drawn by Gumbel-max (`jax.random.categorical`):
+    the same distribution, other numbers, an (n_draws, n) table of variates."""
+    return jax.random.categorical(key, dmo.alpha_logits(fitness), shape=(n_draws,))
+
+
 # The Gumbel-max alpha roulette in place of the inverse-CDF one: (module, attribute, replacement).
-PREVIOUS_DRAWS = [(dmo, "alpha_roulette", dmo.gumbel_roulette)]
+PREVIOUS_DRAWS = [(dmo, "alpha_roulette", gumbel_roulette)]
 
 
 @contextlib.contextmanager

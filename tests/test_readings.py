@@ -424,9 +424,10 @@ OLD_RESULTS = {
 
 @pytest.mark.parametrize("name,max_evals", list(OLD_RESULTS))
 def test_old_results_reproduce(name, max_evals, monkeypatch):
-    # with the alpha roulette's draw of then (changed in issue 16: same distribution,
-    # other numbers; docs/algorithm.md, "Random draws")
-    monkeypatch.setattr(dmo, "alpha_roulette", dmo.gumbel_roulette)
+    # with the alpha roulette drawn by Gumbel-max, as these runs were: the same
+    # distribution, other numbers (docs/algorithm.md, "Random draws")
+    monkeypatch.setattr(dmo, "alpha_roulette", lambda key, fitness, n: jax.random.categorical(
+        key, dmo.alpha_logits(fitness), shape=(n,)))
     problem = problems.make("cec2017", 5, D)
     cfg = edmo.preset(name, pop_size=20, max_iters=10 if max_evals is None else 10**6,
                       max_evals=max_evals)

@@ -39,13 +39,6 @@ def alpha_roulette(key: jax.Array, fitness: jax.Array, n_draws: int) -> jax.Arra
     return inverse_cdf(weights, jax.random.uniform(key, (n_draws,), weights.dtype))
 
 
-def gumbel_roulette(key: jax.Array, fitness: jax.Array, n_draws: int) -> jax.Array:
-    """`alpha_roulette` as it was drawn before issue 16 (`jax.random.categorical`):
-    the same distribution, other numbers. Kept so that results made before then
-    can be reproduced by putting it in `alpha_roulette`'s place while tracing."""
-    return jax.random.categorical(key, alpha_logits(fitness), shape=(n_draws,))
-
-
 def inverse_cdf(weights: jax.Array, u: jax.Array) -> jax.Array:
     """For each `u` in `[0, 1)`, the first index whose interval of the cumulative
     weights holds `u * sum(weights)`: index `i` has probability `weights_i / sum`.

@@ -1,0 +1,260 @@
+"""COCO's data format: the `.info`, `.dat` and `.tdat` files of COCO's bbob logger,
+written from the evaluation traces this tool records, so that `cocopp` (COCO's
+post-processing: ECDF, ERT and table pages) reads our runs as it reads the archive's.
+
+    from edmo_jax.experiments import coco
+    run = coco.Run(function=1, dim=2, instance=1, fopt=p.optimum,
+                   evals=trace_evals, best=trace_best)   # or coco.run_from_result(...)
+    coco.write("exdata/EDMO", "EDMO", [run, ...])
+    # then: python -m cocopp exdata/EDMO [exdata/DMO ...]
+
+A run is a trace: cumulative evaluation counts and the best value found after
+them, as `Result.evals` and `Result.curve` give per iteration, with the
+initialisation in front (`run_from_result`). The files are those of COCO's observer
+(`logger_bbob.c`, data format "bbob-new2"), laid out as it lays them out:
+
+    <folder>/bbobexp_f<F>.info                  one block per dimension: the header,
+                                                a comment, the data file and every
+                                                run's `instance:evaluations|f - fopt`
+    <folder>/data_f<F>/bbobexp_f<F>_DIM<D>.dat  per run: a line at the first trace
+                                                point, one each time the best f - fopt
+                                                enters a new target (COCO's triggers:
+                                                20 per decade down to 1e-8, and steps
+                                                of 1e5 above that) and the last point
+    <folder>/data_f<F>/bbobexp_f<F>_DIM<D>.tdat per run: a line where the count passes
+                                                one of COCO's evaluation triggers
+                                                (20 per decade, and D x {1, 2, 5} x
+                                                10^k), and the last point
+
+Each line is `evaluations 0 best-fopt best best` (no constraint evaluations; the
+last column is COCO's "best measured fitness"; the coordinates COCO appends are not
+recorded by a trace and not written): cocopp reads the first column as the runtime
+and the third as the error. Values are written with 17 significant digits, so
+cocopp reads the doubles we computed.
+
+Runtimes. cocopp takes the runtime to a target from the first `.dat` line whose
+error reaches it; every one of its targets (10^(k/5)) is a trigger, so that line is
+the first trace point that reaches it, and the runtime is the exact number of
+evaluations the run had spent there, as the algorithm's accounting counted them.
+Fed a trace of every evaluation, the files are COCO's own (tests/test_bbob_coco.py
+compares them with `cocoex`'s observer); fed the per-iteration trace of a `Result`,
+the point where a target is reached is the end of the iteration that reached it,
+so its runtime is exact up to that iteration's evaluations (`Result` records no
+finer trace).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+PRECISION = 1e-8  # COCO's final target, the `Precision` of the .info header
+TARGETS_PER_DECADE = 20  # COCO's number_target_triggers
+LIN_PRECISION = 1e5  # COCO's lin_target_precision
+EVALS_PER_DECADE = 20  # COCO's number_evaluation_triggers
+BASE_EVALUATIONS = (1, 2, 5)  # COCO's base_evaluation_triggers, times D
+HEADER = ("% f evaluations | g evaluations | best noise-free fitness - Fopt ({fopt:.12e}) "
+          "+ sum g_i+ | measured fitness | best measured fitness or single-digit g-values\n")
+
+
+class Run(NamedTuple):
+    """One run on one bbob problem: after `evals[t]` evaluations (nondecreasing, the
+    first >= 1) the best value found was `best[t]`."""
+
+    function: int
+    dim: int
+    instance: int
+    fopt: float
+    evals: np.ndarray
+    best: np.ndarray
+
+
+def run_from_result(function: int, dim: int, instance: int, fopt: float, curve, evals,
+                    initial_best: float, init_evals: int) -> Run:
+    """A `Run` from one run's `Result` arrays (`curve`, `evals` per iteration,
+    `initial_best`) and the evaluations of its initialisation (the `init` phase of
+    `Result.evals_by_phase`), which go in front."""
+    e = np.concatenate([[int(init_evals)], np.asarray(evals, np.int64)])
+    b = np.concatenate([[float(initial_best)], np.asarray(curve, np.float64)])
+    return Run(int(function), int(dim), int(instance), float(fopt), e, b)
+
+
+def _check(run: Run) -> Tuple[np.ndarray, np.ndarray]:
+    e = np.asarray(run.evals, np.int64)
+    b = np.asarray(run.best, np.float64)
+    if e.ndim != 1 or e.shape != b.shape or e.size == 0:
+        raise ValueError(f"coco: run f{run.function} i{run.instance} D{run.dim}: evals and "
+                         f"best must be 1-D of one length >= 1, got {e.shape} and {b.shape}")
+    if e[0] < 1 or np.any(np.diff(e) < 0):
+        raise ValueError(f"coco: run f{run.function} i{run.instance} D{run.dim}: the "
+                         "evaluation counts must start at >= 1 and never decrease")
+    # the best so far, never below fopt (COCO logs max(f, fopt): f20's stated optimum
+    # is not the exact one)
+    return e, np.maximum(np.minimum.accumulate(b), run.fopt)
+
+
+# ---------------------------------------------------------------------------------
+# COCO's triggers (coco_observer.c)
+# ---------------------------------------------------------------------------------
+def _log_exponent(error: float) -> int:
+    """The log target an error reaches: ceil(20 log10 error), errors below the
+    precision counted at it (0 just below it), as COCO's log-target trigger."""
+    if error <= 0.0:  # COCO's negative branch only matters for unknown optima
+        value = PRECISION / 10.0 if error == 0.0 else PRECISION
+    else:
+        value = max(error, PRECISION)
+    return int(math.ceil(math.log10(value) * TARGETS_PER_DECADE))
+
+
+def _lin_target(error: float) -> float:
+    """COCO's linear target: the error rounded up to a multiple of 1e5 (down to the
+    multiple it is within 1e-12 of)."""
+    up = math.ceil(error / LIN_PRECISION) * LIN_PRECISION
+    nearest = math.floor(error / LIN_PRECISION + 0.5) * LIN_PRECISION
+    if abs(nearest - up) < LIN_PRECISION or abs(error - nearest) >= 1e-12:
+        return up
+    return nearest
+
+
+def target_lines(errors: np.ndarray) -> List[int]:
+    """Indices of the trace points COCO's .dat logs: the first, each later point whose
+    best error improves into a new target (log or linear trigger; the first point
+    does not set the triggers, as in COCO), and the last."""
+    lines, exponent, lin = [0], math.inf, math.inf
+    for t in range(1, len(errors)):
+        if not errors[t] < errors[t - 1]:
+            continue  # COCO checks its triggers on improvements only
+        e, v = _log_exponent(errors[t]), _lin_target(errors[t])
+        if e < exponent or v < lin:
+            lines.append(t)
+        exponent, lin = min(exponent, e), min(lin, v)
+    if lines[-1] != len(errors) - 1:
+        lines.append(len(errors) - 1)
+    return lines
+
+
+def evaluation_triggers(dim: int, up_to: int) -> np.ndarray:
+    """COCO's evaluation triggers up to `up_to`: floor(10^(k/20)) and D x {1, 2, 5} x 10^k."""
+    first, k = set(), 0
+    while True:
+        v = int(math.floor(math.pow(10, k / EVALS_PER_DECADE)))
+        if v > up_to:
+            break
+        first.add(v)
+        k += 1
+    second, k = set(), 0
+    while dim * 10**k <= up_to:
+        second.update(dim * b * 10**k for b in BASE_EVALUATIONS if dim * b * 10**k <= up_to)
+        k += 1
+    return np.array(sorted(first | second), np.int64)
+
+
+def evaluation_lines(evals: np.ndarray, dim: int) -> List[int]:
+    """Indices of the trace points COCO's .tdat logs: each point at which the count
+    has passed a trigger not yet logged, and the last point."""
+    triggers = evaluation_triggers(dim, int(evals[-1]))
+    lines, done = [], 0  # triggers[:done] are logged
+    for t, e in enumerate(evals):
+        passed = int(np.searchsorted(triggers, e, side="right"))
+        if passed > done:
+            lines.append(t)
+            done = passed
+    if not lines or lines[-1] != len(evals) - 1:
+        lines.append(len(evals) - 1)
+    return lines
+
+
+# ---------------------------------------------------------------------------------
+# Files
+# ---------------------------------------------------------------------------------
+def _line(evals: int, best: float, fopt: float) -> str:
+    return f"{int(evals)} 0 {best - fopt:+.16e} {best:+.16e} {best:+.16e}\n"
+
+
+def _block(run: Run, evals: np.ndarray, best: np.ndarray, lines: Sequence[int]) -> str:
+    return HEADER.format(fopt=run.fopt) + "".join(
+        _line(evals[t], best[t], run.fopt) for t in lines)
+
+
+def write(folder: str, alg_id: str, runs: Iterable[Run], comment: str = "",
+          suite: str = "bbob", version: str = "") -> List[str]:
+    """Write the runs of one algorithm into `folder` in COCO's format (see the module
+    docstring) and return the paths written. Runs are grouped by function and
+    dimension, in the order given; existing files of the same names are replaced."""
+    if not alg_id or "'" in alg_id or "\n" in alg_id:
+        raise ValueError(f"coco: the algorithm id must be a non-empty line without "
+                         f"quotes, got {alg_id!r}")
+    groups: Dict[int, Dict[int, List[Run]]] = {}
+    for run in runs:
+        groups.setdefault(int(run.function), {}).setdefault(int(run.dim), []).append(run)
+    if not groups:
+        raise ValueError("coco: no runs to write")
+    written = []
+    for function, by_dim in groups.items():
+        data_dir = os.path.join(folder, f"data_f{function}")
+        os.makedirs(data_dir, exist_ok=True)
+        blocks = []
+        for dim, dim_runs in by_dim.items():
+            name = f"bbobexp_f{function}_DIM{dim}"
+            dat, tdat, entries = [], [], []
+            for run in dim_runs:
+                evals, best = _check(run)
+                errors = best - run.fopt
+                dat.append(_block(run, evals, best, target_lines(errors)))
+                tdat.append(_block(run, evals, best, evaluation_lines(evals, dim)))
+                entries.append(f"{run.instance}:{int(evals[-1])}|{errors[-1]:.1e}")
+            for ext, blocks_of in ((".dat", dat), (".tdat", tdat)):
+                path = os.path.join(data_dir, name + ext)
+                with open(path, "w") as fh:
+                    fh.write("".join(blocks_of))
+                written.append(path)
+            header = (f"suite = '{suite}', funcId = {function}, DIM = {dim}, Precision = "
+                      f"{PRECISION:.3e}, algId = '{alg_id}', coco_version = '{version}', "
+                      "logger = 'bbob', data_format = 'bbob-new2'")
+            blocks.append(f"{header}\n% {comment}\ndata_f{function}/{name}.dat, "
+                          + ", ".join(entries))
+        path = os.path.join(folder, f"bbobexp_f{function}.info")
+        with open(path, "w") as fh:
+            fh.write("\n".join(blocks))
+        written.append(path)
+    return written
+
+
+def read_info(path: str) -> List[Tuple[dict, List[Tuple[int, int, float]]]]:
+    """The blocks of an .info file: (header fields, [(instance, evaluations, final
+    error)]), as written by `write` or COCO's observer."""
+    with open(path) as fh:
+        lines = [ln.rstrip("\n") for ln in fh if ln.strip()]
+    out = []
+    for i in range(0, len(lines), 3):
+        fields = dict(item.split(" = ", 1) for item in lines[i].split(", "))
+        runs = []
+        for item in lines[i + 2].split(", ")[1:]:
+            inst, rest = item.split(":", 1)
+            ev, err = rest.split("|", 1)
+            runs.append((int(inst), int(ev), float(err)))
+        out.append((fields, runs))
+    return out
+
+
+def parse_instances(text: str, valid_max: Optional[int] = None) -> Tuple[int, ...]:
+    """COCO's instance ranges, `1-15` or `1-5,101-110` (commas or spaces), as a tuple
+    in the order given; a one-line ValueError for anything else."""
+    out: List[int] = []
+    for part in text.replace(",", " ").split():
+        lo, sep, hi = part.partition("-")
+        try:
+            a, b = int(lo), int(hi) if sep else int(lo)
+        except ValueError:
+            raise ValueError(f"bad instances {text!r}: expected ranges like 1-15 or "
+                             "1-5,101-110") from None
+        if a < 1 or b < a or (valid_max is not None and b > valid_max):
+            raise ValueError(f"bad instances {text!r}: each range a-b needs 1 <= a <= b"
+                             + (f" <= {valid_max}" if valid_max is not None else ""))
+        out.extend(range(a, b + 1))
+    if not out:
+        raise ValueError(f"bad instances {text!r}: expected ranges like 1-15 or 1-5,101-110")
+    return tuple(out)

@@ -4,6 +4,8 @@
     edmo bench --preset paper-cec2020-d10 --out results/cec2020
     edmo bench --suite cec2017 --dims 10 30 --algorithms EDMO DMO "EDMO[peep=3]" \\
                --runs 10 --evals-per-dim 10000 --out results/mine
+    edmo bench --suite bbob --dims 2 3 5 10 20 --instances 1-15 --evals-per-dim 1000 \\
+               --algorithms EDMO CMA-ES --out results/bbob --coco exdata   # COCO's data
     edmo ablation --out results/ablation
     edmo engineering --problems 1 2 3 --runs 30 --out results/engineering
     edmo uav --scenario both --algorithms EDMO DMO PSO --out results/uav
@@ -112,6 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--functions", type=int, nargs="+", default=None,
                    help="function numbers (default: the suite's list)")
     p.add_argument("--reference", default=None, help="reference algorithm of the tests")
+    p.add_argument("--instances", default=None,
+                   help="bbob: COCO's instances, e.g. 1-15 or 1-5,101-110, one run each "
+                        "(with --coco and --evals-per-dim)")
+    p.add_argument("--coco", default=None, metavar="DIR",
+                   help="bbob: write COCO's data format, a folder per algorithm in DIR, for "
+                        "`python -m cocopp DIR/*` (see edmo_jax.experiments.coco)")
     _sweep_options(p, None)
     p.add_argument("--shared-dir", action="store_true",
                    help="this process is one of several independent workers (SLURM array "
@@ -308,6 +316,14 @@ def cmd_bench(args) -> int:
     if args.list_presets:
         print(protocols.describe())
         return 0
+    instances = None
+    if args.instances or args.coco:  # COCO's experiment, checked before any work
+        from edmo_jax.experiments import coco
+        if args.shared_dir:
+            raise ValueError("--shared-dir is not supported with --coco")
+        instances = coco.check_bench(args.suite, args.instances, args.coco, args.evals_per_dim,
+                                     args.iters is not None or args.evals is not None,
+                                     args.runs, args.preset)
     if args.coordinator:
         from edmo_jax.experiments import distributed
         if args.num_processes is None or args.process_id is None:
@@ -317,7 +333,21 @@ def cmd_bench(args) -> int:
     sweep = bench_sweep(args)
     if not args.out:
         args.out = f"edmo-{args.preset or 'bench'}"
+    if instances is not None:
+        return _execute_coco(sweep, instances, args)
     return _execute(sweep, args)
+
+
+def _execute_coco(sweep, instances, args) -> int:
+    """COCO's experiment: one sweep per instance in --out, COCO's data in --coco."""
+    from edmo_jax.experiments import coco
+    folders = coco.bench(sweep, instances, args.out, args.coco, n_devices=args.devices,
+                         progress=not args.quiet,
+                         cache=False if args.no_compile_cache else None)
+    if folders:
+        print(f"COCO data: {', '.join(folders)}; figures: python -m cocopp "
+              f"{' '.join(folders)}")
+    return 0
 
 
 def cmd_ablation(args) -> int:

@@ -2,10 +2,10 @@
 
 - Fed the trace of every evaluation of a random search, the writer writes the lines
   `cocoex`'s observer writes for the same evaluations (.dat, .tdat, .info).
-- A tiny bbob experiment (2 functions, D = 2, 2 instances, 300 evaluations) goes
-  through the writer and `python -m cocopp` in a subprocess: the ECDF figure exists,
-  and cocopp reads every run's evaluations, final error and runtime to each target
-  as written.
+- A tiny bbob experiment (2 functions, D = 2, 2 instances, 150 x D evaluations) goes
+  through `edmo bench --coco` and `python -m cocopp` in a subprocess: the ECDF figure
+  exists, and cocopp reads every run's evaluations, final error and runtime to each
+  target as the sweeps stored them.
 """
 
 import json
@@ -14,14 +14,12 @@ import subprocess
 import sys
 import textwrap
 
-import jax
 import numpy as np
 import pytest
 
-import fast_compile
 import problems
-from edmo_jax import algorithms
-from edmo_jax.experiments import coco
+from edmo_jax import cli
+from edmo_jax.experiments import coco, results
 
 cocoex = pytest.importorskip("cocoex")
 pytest.importorskip("cocopp")
@@ -141,24 +139,62 @@ def cocopp_reads(folder, runs, tmp_path):
     return sets
 
 
-def test_tiny_experiment_reads_in_cocopp(tmp_path):
-    algo = algorithms.get("PSO")
-    assert algo.phases[0] == "init"
-    config = algo.config(pop_size=8, max_evals=300)
-    run = fast_compile.jit(algo.run)  # the counts do not depend on the last bits
+TINY = ["bench", "--suite", "bbob", "--dims", "2", "--functions", "1", "3",
+        "--instances", "1-2", "--evals-per-dim", "150", "--algorithms", "PSO", "--pop", "8",
+        "-q", "--no-compile-cache"]
+
+
+def test_tiny_experiment_through_the_cli_reads_in_cocopp(tmp_path, capsys):
+    out, exdata = str(tmp_path / "results"), str(tmp_path / "exdata")
+    assert cli.main(TINY + ["--out", out, "--coco", exdata]) == 0
+    assert "python -m cocopp" in capsys.readouterr().out
+    # what the sweeps stored, read here on its own: the initialisation, then each iteration
     runs = []
-    for f in (1, 3):
-        for instance in (1, 2):
-            p = problems.make("bbob", f, dim=2, instance=instance)
-            # one program per function: the name and optimum are per instance
-            r = run(jax.random.key(instance), p.replace(name="bbob", optimum=None), config)
-            runs.append(coco.run_from_result(f, 2, instance, p.optimum, r.curve, r.evals,
-                                             r.initial_best, r.evals_by_phase[0]))
-            assert int(r.n_evals) == 300
-    folder = tmp_path / "exdata" / "PSO"
-    coco.write(str(folder), "PSO", runs, comment="tiny test")
-    sets = cocopp_reads(folder, runs, tmp_path)
-    assert any(rt[0] is not None for s in sets for rt in s["runtimes"])  # targets reached
+    for instance in (1, 2):
+        res = results.load(os.path.join(out, f"instance-{instance}"))
+        assert res.runs == 1 and dict(res.problem_options) == {"instance": instance}
+        for f in (1, 3):
+            arrays, _ = res.cell("PSO", f, 2)
+            fopt = problems.make("bbob", f, dim=2, instance=instance).optimum
+            evals = np.concatenate([arrays["evals_by_phase"][0, :1], arrays["evals"][0]])
+            best = np.concatenate([arrays["initial_best"][:1], arrays["curve"][0]])
+            assert evals[0] == 8 and evals[-1] == 300  # N = 8; 150 x D evaluations
+            runs.append(coco.Run(f, 2, instance, fopt, evals, best))
+    runs.sort(key=lambda r: r.function)
+    sets = cocopp_reads(os.path.join(exdata, "PSO"), runs, tmp_path)
+    assert any(rt[1] is not None for s in sets for rt in s["runtimes"])  # targets reached
+    # a second run resumes every instance's sweep and writes the same files
+    before = {p: open(p).read() for p in _files(exdata)}
+    assert cli.main(TINY + ["--out", out, "--coco", exdata]) == 0
+    assert {p: open(p).read() for p in _files(exdata)} == before
+
+
+def _files(root):
+    return sorted(os.path.join(r, n) for r, _, names in os.walk(root) for n in names)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"--instances": "0-3"}, "bad instances '0-3'"),
+    ({"--instances": "1-x"}, "bad instances"),
+    ({"--instances": None}, "needs --instances"),
+    ({"--coco": None}, "needs --instances (e.g. 1-15) and --coco DIR"),
+    ({"--evals-per-dim": None}, "give --evals-per-dim N"),
+    ({"--evals-per-dim": "0"}, "--evals-per-dim must be >= 1"),
+    ({"--evals-per-dim": None, "--iters": "5"}, "not --iters or --evals"),
+    ({"--runs": "3"}, "one run per instance"),
+    ({"--suite": "cec2017", "--dims": "10"}, "on --suite bbob"),
+], ids=lambda v: str(v)[:30])
+def test_cli_refuses_bad_coco_options(tmp_path, capsys, change, message):
+    argv, options = [], {"--suite": "bbob", "--dims": "2", "--instances": "1-2",
+               "--evals-per-dim": "150", "--algorithms": "PSO",
+               "--coco": str(tmp_path / "exdata"), **change}
+    for key, value in options.items():
+        if value is not None:
+            argv += [key, value]
+    assert cli.main(["bench", *argv, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("edmo: error:") and message in err and err.count("\n") == 1, err
+    assert not os.path.exists(tmp_path / "r")  # refused before anything ran
 
 
 def test_run_checks_and_instance_ranges(tmp_path):

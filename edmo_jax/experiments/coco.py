@@ -8,6 +8,9 @@ post-processing: ECDF, ERT and table pages) reads our runs as it reads the archi
     coco.write("exdata/EDMO", "EDMO", [run, ...])
     # then: python -m cocopp exdata/EDMO [exdata/DMO ...]
 
+    # or COCO's experiment, one run per instance (what `edmo bench --coco` runs):
+    coco.bench(sweep, coco.parse_instances("1-15"), "results/bbob", "exdata")
+
 A run is a trace: cumulative evaluation counts and the best value found after
 them, as `Result.evals` and `Result.curve` give per iteration, with the
 initialisation in front (`run_from_result`). The files are those of COCO's observer
@@ -45,6 +48,8 @@ finer trace).
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 import math
 import os
 from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
@@ -258,3 +263,93 @@ def parse_instances(text: str, valid_max: Optional[int] = None) -> Tuple[int, ..
     if not out:
         raise ValueError(f"bad instances {text!r}: expected ranges like 1-15 or 1-5,101-110")
     return tuple(out)
+
+
+# ---------------------------------------------------------------------------------
+# COCO's experiment: one run per instance
+# ---------------------------------------------------------------------------------
+def check_bench(suite: Optional[str], instances: Optional[str], coco_dir: Optional[str],
+                evals_per_dim: Optional[int], other_budget: bool, runs: Optional[int],
+                preset: Optional[str] = None) -> Tuple[int, ...]:
+    """The instances of `edmo bench --suite bbob --instances ... --coco DIR`, checked on
+    the host (one-line ValueErrors): COCO's budget is evaluations per dimension, and
+    COCO's runs are its instances."""
+    from problems.bbob import MAX_INSTANCE
+    if suite != "bbob" or preset:
+        raise ValueError("--instances and --coco run COCO's experiment on --suite bbob "
+                         "(no --preset)")
+    if not instances or not coco_dir:
+        raise ValueError("COCO's experiment needs --instances (e.g. 1-15) and --coco DIR")
+    if other_budget or evals_per_dim is None:
+        raise ValueError("COCO states budgets per dimension: give --evals-per-dim N "
+                         "(not --iters or --evals)")
+    if evals_per_dim < 1:
+        raise ValueError(f"--evals-per-dim must be >= 1, got {evals_per_dim}")
+    if runs is not None:
+        raise ValueError("COCO's experiment makes one run per instance: give --instances, "
+                         "not --runs (an instance listed twice runs twice)")
+    return parse_instances(instances, MAX_INSTANCE)
+
+
+def instance_sweeps(sweep, instances: Sequence[int]) -> List[Tuple[int, object]]:
+    """`(instance, Sweep)` per distinct instance: the sweep on that instance, one run
+    per time it is listed, with the seed `seed * (MAX_INSTANCE + 1) + instance` so
+    that no two instances (or master seeds) share the runs' keys."""
+    from problems.bbob import MAX_INSTANCE
+    counts = collections.Counter(int(i) for i in instances)
+    return [(i, dataclasses.replace(
+        sweep, runs=n, seed=sweep.seed * (MAX_INSTANCE + 1) + i,
+        problem_options=dict(sweep.problem_options, instance=i)))
+        for i, n in counts.items()]
+
+
+def instance_dir(out: str, instance: int) -> str:
+    return os.path.join(out, f"instance-{instance}")
+
+
+def runs_from_results(res, label: str) -> List[Run]:
+    """The runs of algorithm `label` in a bbob results directory (`results.load`)."""
+    from edmo_jax import algorithms
+    algorithm = {a["label"]: a["algorithm"] for a in res.spec["algorithms"]}[label]
+    init = algorithms.get(algorithm).phases.index("init")
+    instance = int(dict(res.problem_options)["instance"])
+    out = []
+    for function, dim in res.problems:
+        arrays, _ = res.cell(label, function, dim)
+        fopt = res.problem(function, dim).optimum
+        for r in range(arrays["curve"].shape[0]):
+            out.append(run_from_result(function, dim, instance, fopt, arrays["curve"][r],
+                                       arrays["evals"][r], arrays["initial_best"][r],
+                                       arrays["evals_by_phase"][r, init]))
+    return out
+
+
+def write_results(roots: Sequence[str], coco_dir: str, comment: str = "") -> List[str]:
+    """COCO's data of bbob results directories (one per instance): a folder
+    `coco_dir/<label>` per algorithm; returns those folders."""
+    from edmo_jax.experiments import results
+    loaded = [results.load(root) for root in roots]
+    folders = []
+    for label in loaded[0].labels:
+        runs = [run for res in loaded for run in runs_from_results(res, label)]
+        runs.sort(key=lambda r: (r.function, r.dim))  # stable: instances in the given order
+        folder = os.path.join(coco_dir, label)
+        write(folder, label, runs, comment=comment)
+        folders.append(folder)
+    return folders
+
+
+def bench(sweep, instances: Sequence[int], out: str, coco_dir: str, **run_options) -> List[str]:
+    """COCO's experiment: `sweep` (bbob, an evaluation budget) once per instance into
+    `out/instance-<i>/` (each a results directory that resumes; the programs are
+    compiled once per algorithm and dimension for all instances), then COCO's data
+    of every algorithm in `coco_dir/<label>` (returned). `run_options` go to
+    `edmo_jax.experiments.execute.run`."""
+    from edmo_jax.experiments import distributed, execute
+    roots = []
+    for instance, one in instance_sweeps(sweep, instances):
+        roots.append(instance_dir(out, instance))
+        execute.run(one, roots[-1], **run_options)
+    if not distributed.is_main():
+        return []
+    return write_results(roots, coco_dir, comment=sweep.budget.describe())

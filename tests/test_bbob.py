@@ -6,13 +6,16 @@ at seeded points: uniform in the box [-5, 5]^D, outside it (the penalty terms), 
 COCO's optimum `best_parameter` and near it (1e-8 and 1e-3 away). The agreement is
 measured against the size of the terms COCO adds, `|f - fopt| + |fopt|` (where `f` is
 close to 0 because `f - fopt` is close to `-fopt`, `|f|` measures the cancellation,
-not the evaluation), and must be within `RTOL` of it: 1e-12, except
+not the evaluation), and must be within `RTOL` of it: 1e-12, except where float64
+allows no better (about 4x what was measured over the whole grid, docs/bbob.md):
 
-- f16 (Weierstrass, 5e-12) and f19 (Griewank-Rosenbrock, 1e-11): their cosines of
+- f16 (Weierstrass, 1e-11) and f19 (Griewank-Rosenbrock, 2e-11): their cosines of
   arguments up to ~1e6 (f16's `2 pi 3^11 z`, f19's Rosenbrock terms) turn the last
-  bit of the rotated point into ~1e-12 of f: COCO's own value moves by 6.6e-13
-  (f16) and 1.3e-10 (f19) of f when x moves by one ulp (docs/bbob.md), and the
-  rotation's products are summed in another order here than in C.
+  bit of the rotated point into ~1e-12 of the terms; COCO's own value moves by up to
+  2.2e-12 (f16) and 4.6e-12 (f19) of them when x moves by one ulp, and the
+  rotation's products are summed in another order here than in C;
+- f23 (Katsuura, 5e-12): its 32 binary digits of every coordinate move COCO's own
+  value by up to 1e-10 of the terms for one ulp of x.
 
 At `best_parameter` the value is `fopt` exactly (f20, whose stated optimum
 4.2096874633 / 2 and xopt 4.2096874637 / 2 both approximate the root, to 1e-14, as
@@ -33,7 +36,7 @@ from problems.core import generic_axis_perturbations
 
 cocoex = pytest.importorskip("cocoex")
 
-RTOL = {16: 5e-12, 19: 1e-11}
+RTOL = {16: 1e-11, 19: 2e-11, 23: 5e-12}
 DEFAULT_RTOL = 1e-12
 ALL_INSTANCES = tuple(range(1, 16))
 

@@ -32,6 +32,7 @@ import dataclasses
 import math
 from typing import Callable, Dict, NamedTuple, Optional, Tuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -309,15 +310,27 @@ def schwefel(p, x, u):
     return 0.01 * (pen + SCHWEFEL_CONST - s / n) + p["fopt"]
 
 
+def _max_nonnegative(w):
+    """`max(w, axis=-1)` of non-negative floats (NaN propagates), as the largest of their
+    bit patterns read as integers, which order as the floats do: XLA:CPU fuses a float
+    max with the peaks' sums that produce it into an unvectorised loop, 4x slower."""
+    bits = jnp.int64 if w.dtype == jnp.float64 else jnp.int32
+    top = jnp.max(jax.lax.bitcast_convert_type(w, bits), axis=-1)
+    return jax.lax.bitcast_convert_type(top, w.dtype)
+
+
 def gallagher(p, x, u):
     """f21 (101 peaks) and f22 (21 peaks), Gallagher's Gaussian peaks: `T_osz(10 -
     max_i w_i exp(-1/(2D) (Rx - y_i)^T C_i (Rx - y_i)))^2 + f_pen(x) + fopt`, u = R x,
     the peaks' `R y_i`, diagonals `C_i` and heights `w_i` from instances.py."""
     n = u.shape[-1]
-    d = u[..., None, :] - p["peaks"]  # (..., peaks, D)
-    q = jnp.sum(p["scales"] * d * d, axis=-1)
-    best = jnp.max(p["heights"] * jnp.exp(-0.5 / n * q), axis=-1)
-    g = t_osz(10.0 - best)
+    # Summed coordinate by coordinate, as C's loop: broadcast to (..., peaks, D) in one
+    # expression, XLA recomputed the rotation for every peak (20x slower at D = 20).
+    q = 0.0
+    for j in range(n):
+        d = u[..., j:j + 1] - p["peaks"][:, j]  # (..., peaks)
+        q = q + p["scales"][:, j] * d * d
+    g = t_osz(10.0 - _max_nonnegative(p["heights"] * jnp.exp(-0.5 / n * q)))
     return g * g + f_pen(x) + p["fopt"]
 
 

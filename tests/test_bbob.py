@@ -24,6 +24,9 @@ comparison. docs/bbob.md gives the agreement measured per function.
 """
 
 import math
+import os
+import subprocess
+import sys
 
 import jax
 import numpy as np
@@ -222,3 +225,21 @@ def test_registry_and_instance_validation():
         problems.make("bbob", 1, dim=4)
     with pytest.raises(ValueError, match="unsupported function"):
         problems.make("bbob", 25, dim=2)
+
+
+_FLOAT32 = """
+import numpy as np, problems
+x = np.random.default_rng(0).uniform(-5.0, 5.0, (3, 10)).astype(np.float32)
+for f in range(1, 25):
+    v = np.asarray(problems.make("bbob", f, dim=10)(x))
+    assert v.dtype == np.float32 and np.all(np.isfinite(v)), (f, v)
+print("ok")
+"""
+
+
+def test_float32_values_are_finite():
+    """Without x64 every function evaluates in float32 to finite values (T_osz of f6's
+    and f21's f values, up to ~1e7, once overflowed)."""
+    done = subprocess.run([sys.executable, "-c", _FLOAT32], capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "XLA_FLAGS": fast_compile.xla_flags()})
+    assert done.returncode == 0 and "ok" in done.stdout, done.stderr[-2000:]

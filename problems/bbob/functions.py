@@ -20,7 +20,8 @@ The transformations of the definitions, as COCO computes them:
 
 - `t_osz` (T_osz): `sign(x) exp(xh + 0.49 (sin(c1 xh) + sin(c2 xh)))`, `xh = log|x|`,
   c1, c2 = 1, 0.79 for x > 0 and 0.55, 0.31 for x < 0; COCO writes it as
-  `pow(exp(t + 0.49 (...)), 0.1)` with `t = log|x| / 0.1`, which is what is computed.
+  `pow(exp(t + 0.49 (...)), 0.1)` with `t = log|x| / 0.1`, computed here as
+  `exp(0.1 (t + 0.49 (...)))`, the same to rounding and finite in float32.
 - `t_asy` (T_asy^beta): `x_i^(1 + beta i / (D - 1) sqrt(x_i))` where x_i > 0.
 - `Lambda^alpha`: the diagonal `alpha^(i / (2 (D - 1)))`, precomputed on the host.
 - `f_pen`: `sum max(0, |x_i| - 5)^2`, the boundary penalty of the definitions.
@@ -55,7 +56,9 @@ def t_osz(x):
     t = jnp.log(jnp.where(pos | neg, jnp.abs(x), 1.0)) / 0.1
     c1 = jnp.where(pos, 1.0, 0.55)
     c2 = jnp.where(pos, 0.79, 0.31)
-    y = jnp.power(jnp.exp(t + 0.49 * (jnp.sin(c1 * t) + jnp.sin(c2 * t))), 0.1)
+    # COCO's pow(exp(a), 0.1) as exp(0.1 a): equal to rounding, and finite in float32
+    # where exp(a) is not (f6 and f21 apply T_osz to f values up to ~1e7)
+    y = jnp.exp(0.1 * (t + 0.49 * (jnp.sin(c1 * t) + jnp.sin(c2 * t))))
     return jnp.where(pos, y, jnp.where(neg, -y, 0.0))
 
 

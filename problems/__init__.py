@@ -10,7 +10,8 @@ Float64 results need `jax.config.update("jax_enable_x64", True)` before any arra
 is created; this package never flips that flag itself.
 """
 
-from problems.core import Problem, from_callback, from_function, generic_axis_perturbations
+from problems.core import (CallbackError, Problem, from_callback, from_function,
+                           generic_axis_perturbations)
 from problems.registry import make, suite, suites, functions, dims, register
 
 __all__ = [

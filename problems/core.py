@@ -90,6 +90,14 @@ class Problem:
                     f"Problem {self.name!r}: need lower < upper in every dimension; "
                     f"violated at indices {bad}."
                 )
+            with np.errstate(over="ignore"):
+                wide = ~np.isfinite(up - lo)  # in the bounds' own dtype (float32 too)
+            if wide.any():
+                raise ValueError(
+                    f"Problem {self.name!r}: the box's width upper - lower must be a finite "
+                    f"number of dtype {up.dtype} (moves scale with it); it overflows at "
+                    f"indices {np.flatnonzero(wide)[:5].tolist()}: narrow the box."
+                )
             if not self.dim:
                 object.__setattr__(self, "dim", int(lo.shape[0]))
 
@@ -111,8 +119,22 @@ class Problem:
         _check_scalar(self, f)
         return f.reshape(batch)
 
+    def evaluate(self, x: jax.Array, counts: jax.Array) -> jax.Array:
+        """`self(x)` where only the rows `counts` (a bool per point) matter: a host
+        objective (`from_callback`) is sent only those rows and gives NaN for the
+        others; a JAX objective evaluates every row, exactly as `self(x)`."""
+        masked = getattr(self.objective, "masked", None)
+        if masked is None:
+            return self(x)
+        x = jnp.asarray(x)
+        self._check_shape(x)
+        flat = x.reshape((-1, self.dim))
+        rows = jnp.broadcast_to(counts, x.shape[:-1]).reshape(-1)
+        f = jax.vmap(masked, in_axes=(None, 0, 0))(self.params, flat, rows)
+        return f.reshape(x.shape[:-1])
+
     def axis_perturbations(
-        self, x: jax.Array, delta: jax.Array
+        self, x: jax.Array, delta: jax.Array, counts: Optional[jax.Array] = None
     ) -> Tuple[jax.Array, jax.Array]:
         """`f(x + delta_k e_k)` and `f(x - delta_k e_k)` for every dimension k.
 
@@ -120,7 +142,9 @@ class Problem:
         arrays of shape `x.shape`. Used by BDFSS (paper Eq. 19). Problems with
         structure (the CEC functions) supply `axis_objective`, which costs O(D^2)
         per point instead of the O(D^3) of evaluating the 2D points; otherwise
-        the 2D points go through one batched evaluation.
+        the 2D points go through one batched evaluation. `counts` (a bool per
+        point of `x`, or None: all): the points whose stencils matter, the only
+        ones a host objective is sent (as `evaluate`).
         """
         x = jnp.asarray(x)
         self._check_shape(x)
@@ -132,7 +156,8 @@ class Problem:
                 self.params, flat, delta
             )
         else:
-            fp, fm = generic_axis_perturbations(self, flat, delta)
+            rows = None if counts is None else jnp.broadcast_to(counts, batch).reshape(-1)
+            fp, fm = generic_axis_perturbations(self, flat, delta, rows)
         return fp.reshape(batch + (self.dim,)), fm.reshape(batch + (self.dim,))
 
     def _batched(self, fn, x):
@@ -166,8 +191,12 @@ class Problem:
 
 
 def _check_scalar(problem: Problem, f: jax.Array, batch_dims: int = 1) -> None:
-    """The objective returns one number per point (shapes are static: raised on
-    the host, while tracing)."""
+    """The objective returns one real number per point (shapes and dtypes are static:
+    raised on the host, while tracing)."""
+    if jnp.issubdtype(f.dtype, jnp.complexfloating):
+        raise ValueError(
+            f"{problem.name}: the objective must return a real number; it returned "
+            f"{f.dtype}. Minimise a real quantity of it (e.g. jnp.abs or .real).")
     if f.ndim != batch_dims:
         raise ValueError(
             f"{problem.name}: the objective must return one number for a point x of "
@@ -181,16 +210,21 @@ def _is_concrete(a) -> bool:
 
 
 def generic_axis_perturbations(
-    problem: Problem, x: jax.Array, delta: jax.Array
+    problem: Problem, x: jax.Array, delta: jax.Array, counts: Optional[jax.Array] = None
 ) -> Tuple[jax.Array, jax.Array]:
-    """The 2D points `x +/- delta_k e_k` of a batch `x (B, D)` in one evaluation."""
+    """The 2D points `x +/- delta_k e_k` of a batch `x (B, D)` in one evaluation
+    (a host objective is sent only the points of the rows `counts (B,)`)."""
     steps = jnp.diag(delta)  # (D, D): row k is delta_k e_k
     points = jnp.concatenate(
         [x[:, None, :] + steps[None], x[:, None, :] - steps[None]], axis=1
     )  # (B, 2D, D)
-    f = jax.vmap(jax.vmap(problem.objective, in_axes=(None, 0)), in_axes=(None, 0))(
-        problem.params, points
-    )
+    if counts is not None and hasattr(problem.objective, "masked"):
+        rows = jnp.broadcast_to(counts[:, None], points.shape[:2])
+        f = problem.evaluate(points, rows)
+    else:
+        f = jax.vmap(jax.vmap(problem.objective, in_axes=(None, 0)), in_axes=(None, 0))(
+            problem.params, points
+        )
     _check_scalar(problem, f, batch_dims=2)
     return f[:, : problem.dim], f[:, problem.dim :]
 
@@ -282,7 +316,7 @@ def from_callback(
     upper = np.asarray(upper, dtype=float)
     lower, upper = np.broadcast_arrays(np.atleast_1d(lower), np.atleast_1d(upper))
     return Problem(
-        objective=_HostObjective(fn),
+        objective=_HostObjective(fn, name),
         params=(),
         lower=jnp.asarray(lower),
         upper=jnp.asarray(upper),
@@ -293,23 +327,52 @@ def from_callback(
     )
 
 
+class CallbackError(RuntimeError):
+    """A `from_callback` objective raised: the message names the objective and the
+    original exception's type and message (chained as its cause)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class _HostObjective:
     """`(params, x[D]) -> f` through one `jax.pure_callback`; under vmap the callback
-    receives the whole batch (leading axes added by `expand_dims`)."""
+    receives the whole batch (leading axes added by `expand_dims`). `masked` sends
+    the host only the rows that count."""
 
     fn: Callable[[np.ndarray], np.ndarray]
+    name: str = "callback"
 
     def __call__(self, params, x):
         del params
         out = jax.ShapeDtypeStruct(x.shape[:-1], x.dtype)
         return jax.pure_callback(self._host, out, x, vmap_method="expand_dims")
 
-    def _host(self, x):
+    def masked(self, params, x, counts):
+        """f(x) if `counts` (a bool per point), else NaN without calling the host."""
+        del params
+        out = jax.ShapeDtypeStruct(x.shape[:-1], x.dtype)
+        return jax.pure_callback(self._host, out, x, counts, vmap_method="expand_dims")
+
+    def _host(self, x, counts=None):
         x = np.asarray(x)
         flat = x.reshape((-1, x.shape[-1]))
-        f = np.asarray(self.fn(flat))
+        if counts is None:
+            return self._values(flat).astype(x.dtype).reshape(x.shape[:-1])
+        rows = np.broadcast_to(np.asarray(counts, bool), x.shape[:-1]).reshape(-1)
+        out = np.full(flat.shape[0], np.nan, x.dtype)
+        if rows.any():
+            out[rows] = self._values(flat[rows])
+        return out.reshape(x.shape[:-1])
+
+    def _values(self, flat: np.ndarray) -> np.ndarray:
+        try:
+            f = np.asarray(self.fn(flat))
+        except Exception as e:  # noqa: BLE001  (any error of the user's code, named)
+            raise CallbackError(f"the host objective {self.name!r} raised "
+                                f"{type(e).__name__}: {e}") from e
         if f.shape not in ((flat.shape[0],), (flat.shape[0], 1)):
             raise ValueError(f"the callback objective must return shape ({flat.shape[0]},) "
                              f"for X of shape {flat.shape}, got {f.shape}")
-        return f.astype(x.dtype).reshape(x.shape[:-1])
+        if np.iscomplexobj(f):
+            raise ValueError(f"the host objective {self.name!r} returned complex values "
+                             f"({f.dtype}); it must return real numbers")
+        return f.reshape(-1)

@@ -187,8 +187,8 @@ MUTANTS = [
       "allowed = _budget_mask(tracker, active, cost, max_evals)\n    n = jnp.sum(allowed)",
       "allowed = active\n    n = jnp.sum(allowed)", ACC, "-k", "autodiff"),
     M("non-finite-counts-masked-rows", "edmo_jax/core/accounting.py",
-      "n_bad = jnp.sum(allowed & ~finite).astype(COUNT_DTYPE)",
-      "n_bad = jnp.sum(~finite).astype(COUNT_DTYPE)", SV, "-k", "non_finite_jumps"),
+      "n_bad = jnp.sum(allowed & ~finite).astype(count_dtype())",
+      "n_bad = jnp.sum(~finite).astype(count_dtype())", SV, "-k", "non_finite_jumps"),
     M("scan-length-floor", "edmo_jax/core/loop.py",
       "return max(1, math.ceil((config.max_evals - init_evals)",
       "return max(1, math.floor((config.max_evals - init_evals)", ACC, "-k", "budget"),
@@ -255,7 +255,7 @@ MUTANTS = [
 
     # -- equivalent by construction (run, but not in the kill rate) ------------------------
     M("charge-cost-dropped", "edmo_jax/core/accounting.py",
-      "n = jnp.sum(allowed).astype(COUNT_DTYPE) * cost", "n = jnp.sum(allowed).astype(COUNT_DTYPE)",
+      "n = jnp.sum(allowed).astype(count_dtype()) * cost", "n = jnp.sum(allowed).astype(count_dtype())",
       ACC, "-k", "every_phase or autodiff",
       equivalent="every caller (edmo's autodiff gradient, the gradient baseline) passes "
                  "cost = 1"),

@@ -70,19 +70,17 @@ def test_one_host_call_per_batch():
     assert fn.calls == [(runs * b * 2 * d, d)]
 
 
-def test_a_vmapped_run_makes_the_same_host_calls_as_one_run():
-    """EDMO over 1 and 4 runs: the same host calls, each 4x the rows, far fewer calls
-    than evaluations. Compared as multisets: XLA may run two calls that do not depend
-    on each other (the initial population's and OLOBL's on it) in either order, and
-    did so once in a full suite run."""
-    shapes = {}
+def test_a_vmapped_run_sends_the_host_exactly_the_rows_it_counts():
+    """EDMO over 1 and 4 runs: the host receives exactly the evaluations the runs
+    count (rows masked out, such as DQTOS jumps that do not fire, never reach it), in
+    far fewer calls than evaluations: one call per evaluation site and iteration
+    for all the runs together."""
     for runs in (1, 4):
         HOST_F5.calls.clear()
         res = BATCH(jax.random.split(jax.random.key(0), runs), HOST, EDMO_CONFIG)
-        shapes[runs] = list(HOST_F5.calls)
-    assert sorted((4 * r, d) for r, d in shapes[1]) == sorted(shapes[4])
-    assert len(shapes[1]) < int(res.n_evals[0]) / EDMO_CONFIG.n_foragers
-    assert sum(r for r, _ in shapes[1]) >= int(res.n_evals[0])  # every evaluation made
+        rows = sum(r for r, _ in HOST_F5.calls)
+        assert rows == int(np.sum(res.n_evals))
+        assert len(HOST_F5.calls) < int(res.n_evals[0]) / EDMO_CONFIG.n_foragers
 
 
 @pytest.mark.parametrize("config", [EDMO_CONFIG, edmo.preset("DMO", pop_size=12, max_iters=20)],
@@ -105,17 +103,72 @@ def _sphere_numpy(x):
 SPHERE_HOST = problems.from_callback(_sphere_numpy, -np.ones(3), np.ones(3))
 
 
-@pytest.mark.parametrize("name", sorted(set(algorithms.BASELINES) - {"GD-Adam"}))
-def test_every_baseline_runs_a_host_objective_under_jit_and_vmap(name):
-    algo = algorithms.get(name)
-    config = algo.config(pop_size=small_pop(name, 8), max_iters=3)
+class CountingSphere:
+    """The sphere in NumPy, counting the rows it is sent."""
+
+    def __init__(self):
+        self.rows = 0
+
+    def __call__(self, x):
+        self.rows += x.shape[0]
+        return _sphere_numpy(x)
+
+
+HOST_BUDGET = 60  # evaluations; not a multiple of any population size used here
+
+
+@pytest.mark.parametrize("name", sorted(set(algorithms.available()) - {"GD-Adam"}))
+def test_every_algorithm_sends_the_host_only_the_rows_it_counts(name):
+    """Under jit and vmap, with an evaluation budget: the host is sent exactly the
+    evaluations counted (`n_evals`), so never more than the budget."""
+    algo, counter = algorithms.get(name), CountingSphere()
+    host = problems.from_callback(counter, -np.ones(3), np.ones(3))
+    config = algo.config(pop_size=small_pop(name, 8), max_iters=10**6, max_evals=HOST_BUDGET)
     keys = jax.random.split(jax.random.key(2), 2)
-    res = fast_compile.jit(jax.vmap(algo.run, in_axes=(0, None, None)))(
-        keys, SPHERE_HOST, config)
+    res = fast_compile.jit(jax.vmap(algo.run, in_axes=(0, None, None)))(keys, host, config)
     chex.assert_tree_all_finite(res.best_fitness)
-    assert np.all(res.n_evals > 0) and np.all(np.abs(res.best_position) <= 1.0)
+    assert np.all(res.n_evals == HOST_BUDGET) and np.all(np.abs(res.best_position) <= 1.0)
+    assert counter.rows == int(np.sum(res.n_evals))
     f = _sphere_numpy(np.asarray(res.best_position))
     np.testing.assert_allclose(res.best_fitness, f, rtol=1e-12)
+
+
+def test_only_the_rows_that_count_reach_the_host():
+    counter = CountingSphere()
+    host = problems.from_callback(counter, -np.ones(3), np.ones(3))
+    x = _points(jax.random.key(3), (5,))[:, :3]
+    counts = jnp.array([True, False, True, False, False])
+    f = jax.jit(host.evaluate)(x, counts)
+    assert counter.rows == 2 and np.all(np.isnan(np.asarray(f)[~np.asarray(counts)]))
+    np.testing.assert_allclose(np.asarray(f)[np.asarray(counts)],
+                               _sphere_numpy(np.asarray(x)[np.asarray(counts)]))
+    fp, fm = host.axis_perturbations(x, 0.1, counts)
+    assert counter.rows == 2 + 2 * 2 * 3  # the 2D stencil points of the two rows
+    jax.jit(host.evaluate)(x, jnp.zeros(5, bool))
+    assert counter.rows == 14  # no row counts: no host call
+
+
+def test_a_failing_callback_is_named_with_its_own_error():
+    def broken(x):
+        raise KeyError("the simulator lost its licence")
+    host = problems.from_callback(broken, -np.ones(3), np.ones(3), name="simulator")
+    with pytest.raises(Exception, match=r"host objective 'simulator' raised KeyError: "
+                                        r".the simulator lost its licence"):
+        jax.block_until_ready(jax.jit(lambda x: host(x))(jnp.zeros((2, 3))))
+    with pytest.raises(problems.CallbackError, match="raised KeyError"):
+        host.objective._values(np.zeros((2, 3)))  # the host side, without JAX around it
+
+
+def test_non_real_objectives_are_refused():
+    complex_host = problems.from_callback(lambda x: x[:, 0] + 1j, -np.ones(3), np.ones(3),
+                                          name="complex")
+    with pytest.raises(Exception, match="'complex' returned complex values"):
+        jax.block_until_ready(jax.jit(lambda x: complex_host(x))(jnp.zeros((2, 3))))
+    complex_jax = problems.from_function(lambda x: jnp.sum(x) * 1j, -np.ones(3), np.ones(3))
+    with pytest.raises(ValueError, match="must return a real number; it returned complex"):
+        complex_jax(jnp.zeros((2, 3)))
+    with pytest.raises(ValueError, match="must return a real number"):
+        edmo.run(jax.random.key(0), complex_jax, edmo.Config(pop_size=6, max_iters=2))
 
 
 def test_gradients_are_refused():

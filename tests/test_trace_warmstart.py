@@ -32,10 +32,10 @@ def _sphere_or_nan(params, x):
     return jnp.where(params["nan"], jnp.nan, jnp.sum((x - SHIFT) ** 2))
 
 
-def sphere(nan=False):
+def sphere(nan=False, lower=-5.0 * np.ones(D), upper=5.0 * np.ones(D)):
     """The shifted sphere on [-5, 5]^3, or (nan=True) the objective that is NaN everywhere."""
-    return problems.Problem(_sphere_or_nan, {"nan": jnp.asarray(nan)}, -5.0 * np.ones(D),
-                            5.0 * np.ones(D), name="shifted sphere", dim=D, optimum=0.0)
+    return problems.Problem(_sphere_or_nan, {"nan": jnp.asarray(nan)}, lower, upper,
+                            name="shifted sphere", dim=D, optimum=0.0)
 
 
 SPHERE = sphere()
@@ -135,6 +135,21 @@ def test_nonfinite_count_is_exact(runs):
     assert np.all(np.asarray(finite.n_nonfinite) == 0) and np.all(np.asarray(finite.n_evals) > 0)
     assert np.all(np.asarray(nan.n_nonfinite) == np.asarray(nan.n_evals))  # every value NaN
     assert np.all(np.asarray(nan.n_evals) > 0)
+
+
+@pytest.mark.parametrize("name", ["DE", "CMA-ES", "PSO", "EDMO", "GD-Adam"])
+def test_the_best_position_is_in_the_box_even_with_no_finite_value(name):
+    """With nothing finite evaluated, best_fitness is +inf and best_position a point
+    of the box (the first point evaluated), never a placeholder outside it: the box
+    [1, 2]^3 excludes zeros. One algorithm per way of evaluating (a batch, an own
+    init, the gradient's charge, BDFSS's stencils)."""
+    lower, upper = np.ones(D), 2.0 * np.ones(D)
+    algorithm = algorithms.get(name)
+    result = algorithm.run(KEYS[0], sphere(True, lower, upper),
+                           algorithm.config(pop_size=8, max_iters=2))
+    x = np.asarray(result.best_position)
+    assert np.all((x >= lower) & (x <= upper)), (name, x)
+    assert np.isinf(float(result.best_fitness)) and int(result.n_evals) > 0
 
 
 @pytest.mark.parametrize("module, config", [

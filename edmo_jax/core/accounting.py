@@ -12,7 +12,8 @@ where the accounting, the evaluation budget and the non-finite policy live, once
 - a non-finite objective value is the worst fitness (+inf), counted in
   `tracker.n_nonfinite`; callers accept a point only if its fitness is finite, so
   no NaN reaches a position or a selection probability;
-- the best point ever evaluated is tracked, whatever the algorithm keeps.
+- the best point ever evaluated is tracked, whatever the algorithm keeps; with no
+  finite value at all it is the first point evaluated, with `best_fitness` +inf.
 
 Values that a fixed-shape implementation computes in masked lanes and throws away
 (for example the DQTOS jumps that do not trigger) are not counted: they never
@@ -26,7 +27,13 @@ from typing import NamedTuple, Optional, Tuple
 import jax
 import jax.numpy as jnp
 
-COUNT_DTYPE = jnp.int32
+
+
+def count_dtype():
+    """The counters' dtype: int64 where JAX has it (`jax_enable_x64`), else int32 (a
+    run then makes fewer than 2^31 evaluations: `configs.validate_budget` refuses a
+    larger `max_evals`). Read while tracing, so the flag in force then decides."""
+    return jax.dtypes.canonicalize_dtype(jnp.int64)
 
 
 class Tracker(NamedTuple):
@@ -46,11 +53,11 @@ class Tracker(NamedTuple):
 
 def new_tracker(n_phases: int, dim: int, dtype) -> Tracker:
     return Tracker(
-        counts=jnp.zeros((n_phases,), COUNT_DTYPE),
+        counts=jnp.zeros((n_phases,), count_dtype()),
         best_fitness=jnp.asarray(jnp.inf, dtype),
         best_position=jnp.zeros((dim,), dtype),
-        n_nonfinite=jnp.zeros((), COUNT_DTYPE),
-        iteration=jnp.zeros((), COUNT_DTYPE),
+        n_nonfinite=jnp.zeros((), count_dtype()),
+        iteration=jnp.zeros((), count_dtype()),
         initial_best=jnp.asarray(jnp.inf, dtype),
     )
 
@@ -60,7 +67,7 @@ def _budget_mask(tracker: Tracker, active: jax.Array, cost: int,
     """Which active items (each costing `cost` evaluations, in order) fit the budget."""
     if max_evals is None:
         return active
-    used_after = tracker.total + jnp.cumsum(active.astype(COUNT_DTYPE)) * cost
+    used_after = tracker.total + jnp.cumsum(active.astype(count_dtype())) * cost
     return active & (used_after <= max_evals)
 
 
@@ -72,10 +79,10 @@ def charge(tracker: Tracker, phase: int, active: jax.Array, cost: int,
     `values (B,)`, the objective values those evaluations gave (e.g. the forward
     pass of `jax.value_and_grad`), are counted in `n_nonfinite` where not finite."""
     allowed = _budget_mask(tracker, active, cost, max_evals)
-    n = jnp.sum(allowed).astype(COUNT_DTYPE) * cost
+    n = jnp.sum(allowed).astype(count_dtype()) * cost
     tracker = tracker._replace(counts=tracker.counts.at[phase].add(n))
     if values is not None:
-        n_bad = jnp.sum(allowed & ~jnp.isfinite(values)).astype(COUNT_DTYPE)
+        n_bad = jnp.sum(allowed & ~jnp.isfinite(values)).astype(count_dtype())
         tracker = tracker._replace(n_nonfinite=tracker.n_nonfinite + n_bad)
     return allowed, tracker
 
@@ -84,15 +91,18 @@ def _record(tracker: Tracker, phase: int, n_done, f: jax.Array, x: jax.Array,
             allowed: jax.Array) -> Tuple[jax.Array, Tracker]:
     """Count, apply the non-finite policy, and update the best of `f (B,)` at `x (B, D)`."""
     finite = jnp.isfinite(f)
-    n_bad = jnp.sum(allowed & ~finite).astype(COUNT_DTYPE)
+    n_bad = jnp.sum(allowed & ~finite).astype(count_dtype())
     f = jnp.where(allowed & finite, f, jnp.inf)
     i = jnp.argmin(f)
     better = f[i] < tracker.best_fitness
+    # Until a finite value is seen the best point is the first point evaluated (row
+    # 0 of the first batch when none is finite), so it always lies in the box.
+    first = tracker.total == 0
     tracker = tracker._replace(
-        counts=tracker.counts.at[phase].add(jnp.asarray(n_done, COUNT_DTYPE)),
+        counts=tracker.counts.at[phase].add(jnp.asarray(n_done, count_dtype())),
         n_nonfinite=tracker.n_nonfinite + n_bad,
         best_fitness=jnp.where(better, f[i], tracker.best_fitness),
-        best_position=jnp.where(better, x[i], tracker.best_position),
+        best_position=jnp.where(better | first, x[i], tracker.best_position),
     )
     return f, tracker
 
@@ -107,7 +117,7 @@ def evaluate(problem, tracker: Tracker, x: jax.Array, phase: int, max_evals: Opt
     if active is None:
         active = jnp.ones(x.shape[:1], bool)
     allowed = _budget_mask(tracker, active, 1, max_evals)
-    f = problem(x)
+    f = problem.evaluate(x, allowed)  # a host objective sees only the allowed rows
     return _record(tracker, phase, jnp.sum(allowed), f, x, allowed)
 
 
@@ -133,7 +143,7 @@ def evaluate_axis(problem, tracker: Tracker, x: jax.Array, delta: jax.Array, pha
     centre = jnp.clip(x, *stencil_limits(problem.lower, problem.upper, delta))
     b, d = x.shape
     allowed = _budget_mask(tracker, jnp.ones((b,), bool), 2 * d, max_evals)
-    f_plus, f_minus = problem.axis_perturbations(centre, delta)
+    f_plus, f_minus = problem.axis_perturbations(centre, delta, allowed)
     f_all = jnp.concatenate([f_plus, f_minus], axis=1).reshape(-1)  # (B * 2D,)
     steps = jnp.concatenate([jnp.diag(delta), -jnp.diag(delta)], axis=0)  # (2D, D)
     # Positions are only needed for the one point that may become the best.
@@ -145,7 +155,7 @@ def evaluate_axis(problem, tracker: Tracker, x: jax.Array, delta: jax.Array, pha
     # not again here when it is +inf (every value non-finite or past the budget).
     _, tracker = _record(tracker, phase, jnp.sum(allowed) * 2 * d, finite[j][None],
                          best_x[None], jnp.isfinite(finite[j])[None])
-    n_bad = jnp.sum(flat_allowed & ~jnp.isfinite(f_all)).astype(COUNT_DTYPE)
+    n_bad = jnp.sum(flat_allowed & ~jnp.isfinite(f_all)).astype(count_dtype())
     tracker = tracker._replace(n_nonfinite=tracker.n_nonfinite + n_bad)
     mask = allowed[:, None] & jnp.isfinite(f_plus) & jnp.isfinite(f_minus)
     return (jnp.where(mask, f_plus, jnp.inf), jnp.where(mask, f_minus, jnp.inf),

@@ -40,7 +40,7 @@ import jax
 import numpy as np
 
 from edmo_jax.core import bounds
-from edmo_jax.core.loop import check_problem
+from edmo_jax.core.loop import check_counts_fit, check_problem
 
 # The budget fields every Config has; a sweep sets them from its Budget.
 BUDGET_FIELDS = ("pop_size", "max_iters", "max_evals")
@@ -61,6 +61,7 @@ def validate_budget(config) -> None:
         raise ValueError(
             f"max_evals must be None or an int >= pop_size ({config.pop_size}), "
             f"got {config.max_evals!r}")
+    check_counts_fit(config)
 
 
 # ------------------------------------------------------------------ field types

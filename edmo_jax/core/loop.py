@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from edmo_jax.core import rng
-from edmo_jax.core.accounting import Tracker, evaluate, new_tracker
+from edmo_jax.core.accounting import Tracker, count_dtype, evaluate, new_tracker
 
 class Result(NamedTuple):
     """The outcome of one run (or, under vmap, a batch of runs)."""
@@ -62,6 +62,19 @@ def check_problem(problem) -> None:
             f"{lower.shape} and {problem.upper.shape}")
 
 
+def check_counts_fit(config) -> None:
+    """`max_evals` within what the evaluation counters hold (`accounting.count_dtype`,
+    int32 unless `jax_enable_x64`): checked when a Config is made and again when it
+    runs, since the flag may change in between."""
+    most = int(np.iinfo(count_dtype()).max)
+    if config.max_evals is not None and config.max_evals > most:
+        raise ValueError(
+            f"max_evals must be at most {most} (the evaluation counters' "
+            f"{np.dtype(count_dtype()).name}"
+            f"{'; enable jax_enable_x64 for int64 counters' if most < 2**32 else ''}), "
+            f"got {config.max_evals}")
+
+
 def check_key(key) -> None:
     """A run needs one PRNG key: `jax.random.key(seed)` (or a legacy uint32[2] key)."""
     dtype = getattr(key, "dtype", None)
@@ -88,11 +101,15 @@ def entry_points(init: Callable, step: Callable, n_iterations: Callable,
     length. Both functions are pure: jit and vmap them (`population` is a warm start
     of the algorithm's own population size, see the module's `init`)."""
 
+    def checked(problem, config):
+        validate(problem, config)
+        check_counts_fit(config)  # max_evals is static: always a Python int here
+
     def run(key: jax.Array, problem, config=default_config,
             population: Optional[jax.Array] = None) -> Result:
         """A whole run: `init` and `lax.scan` over `step`. Pure; jit and vmap it.
         `population`: a warm start of the algorithm's own population (see `init`)."""
-        validate(problem, config)
+        checked(problem, config)
         return run_scan(init, step, key, problem, config, n_iterations(problem, config),
                         population)
 
@@ -100,7 +117,7 @@ def entry_points(init: Callable, step: Callable, n_iterations: Callable,
                    population: Optional[jax.Array] = None) -> Tuple[Result, Any]:
         """`run`, and every step's `Info` stacked along a leading iterations axis.
         Jit and vmap it as `run`."""
-        validate(problem, config)
+        checked(problem, config)
         return run_scan(init, step, key, problem, config, n_iterations(problem, config),
                         population, trace=True)
 

@@ -11,6 +11,8 @@ import dataclasses
 import importlib
 from typing import Callable, Dict, Optional, Tuple
 
+from edmo_jax.core import asktell
+
 
 @dataclasses.dataclass(frozen=True)
 class Algorithm:
@@ -29,6 +31,11 @@ class Algorithm:
     @property
     def phases(self) -> Tuple[str, ...]:
         return self.mod.PHASES
+
+    def ask_tell(self, problem, config=None, **options):
+        """`core.asktell.AskTell` over this algorithm (`config`: `self.config()`)."""
+        return asktell.AskTell(self.mod, problem, self.config() if config is None else config,
+                               self.name, **options)
 
     def config(self, pop_size: int = 50, max_iters: int = 500,
                max_evals: Optional[int] = None, **overrides):

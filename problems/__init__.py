@@ -10,7 +10,7 @@ Float64 results need `jax.config.update("jax_enable_x64", True)` before any arra
 is created; this package never flips that flag itself.
 """
 
-from problems.core import (CallbackError, Problem, from_callback, from_function,
+from problems.core import (CallbackError, Problem, box, from_callback, from_function,
                            generic_axis_perturbations)
 from problems.registry import make, suite, suites, functions, dims, register
 
@@ -18,6 +18,8 @@ __all__ = [
     "Problem",
     "from_function",
     "from_callback",
+    "box",
+    "CallbackError",
     "generic_axis_perturbations",
     "make",
     "suite",

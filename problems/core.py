@@ -277,6 +277,17 @@ def from_function(
     )
 
 
+def box(lower, upper, *, name: str = "box") -> Problem:
+    """A box with no objective, for a caller who evaluates the points itself
+    (`edmo_jax.core.asktell`): evaluating it is a one-line ValueError."""
+    return from_function(_no_objective, lower, upper, name=name, differentiable=False)
+
+
+def _no_objective(x):
+    raise ValueError("this problem is a box with no objective (problems.box): evaluate "
+                     "the points yourself, with ask/tell")
+
+
 @dataclasses.dataclass(frozen=True)
 class _CallUser:
     """Adapts `fn(x)` to the `(params, x)` objective signature (hashable, static)."""

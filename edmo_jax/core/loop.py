@@ -139,22 +139,45 @@ def run_scan(init: Callable, step: Callable, key: jax.Array, problem, config,
 
     A threefry key is re-wrapped by `rng.unrolled`: the same random numbers, from a
     hash that XLA:CPU compiles to fewer, faster kernels."""
-    check_key(key)
-    k_init, k_loop = jax.random.split(rng.unrolled(key))
-    state = init(k_init, problem, config, population)
-    tracker = state.tracker
-    state = state._replace(tracker=tracker._replace(initial_best=tracker.best_fitness))
+    k_init, keys = run_keys(key, n_iters)
+    state = started(init(k_init, problem, config, population), problem)
 
     def body(state, k):
         state, info = step(state, k, problem, config)
-        tr = state.tracker._replace(iteration=state.tracker.iteration + 1)
-        state = state._replace(tracker=tr)
+        state = next_iteration(state)
+        tr = state.tracker
         return state, (tr.best_fitness, tr.total, info if trace else None)
 
-    state, (curve, evals, infos) = jax.lax.scan(body, state,
-                                                jax.random.split(k_loop, n_iters))
+    state, (curve, evals, infos) = jax.lax.scan(body, state, keys)
+    result = make_result(state, curve, evals)
+    return (result, infos) if trace else result
+
+
+def run_keys(key: jax.Array, n_iters: int) -> Tuple[jax.Array, jax.Array]:
+    """`init`'s key and the `(n_iters,)` keys of the iterations, from a run's key."""
+    check_key(key)
+    k_init, k_loop = jax.random.split(rng.unrolled(key))
+    return k_init, jax.random.split(k_loop, n_iters)
+
+
+def started(state, problem):
+    """The state `init` made, ready for the first `step`: the tracker's
+    `initial_best` set."""
+    del problem  # read by what a start records of the problem
     tr = state.tracker
-    result = Result(
+    return state._replace(tracker=tr._replace(initial_best=tr.best_fitness))
+
+
+def next_iteration(state):
+    """The state a `step` made, with the tracker's iteration count advanced."""
+    tr = state.tracker
+    return state._replace(tracker=tr._replace(iteration=tr.iteration + 1))
+
+
+def make_result(state, curve: jax.Array, evals: jax.Array) -> Result:
+    """The `Result` of a final state and the per-iteration best and evaluations."""
+    tr = state.tracker
+    return Result(
         best_fitness=tr.best_fitness,
         best_position=tr.best_position,
         curve=curve,
@@ -166,7 +189,6 @@ def run_scan(init: Callable, step: Callable, key: jax.Array, problem, config,
         initial_best=tr.initial_best,
         n_nonfinite=tr.n_nonfinite,
     )
-    return (result, infos) if trace else result
 
 
 def phase_counts(result: Result, phases: Sequence[str]) -> dict:

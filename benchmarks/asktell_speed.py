@@ -1,0 +1,88 @@
+"""Ask/tell from a Python loop against `run` with `from_callback` and with the JAX objective.
+
+CEC2017 F5 at D = 10; one run of EDMO and one of CMA-ES (ask/tell drives one run),
+float64. Three ways to the same run: `jax.jit(run)` on the JAX problem; `jax.jit(run)`
+on the same function in NumPy through `problems.from_callback`; and a Python loop of
+`opt.ask` / `opt.tell` evaluating that NumPy function on the points asked (each
+site compiled by a first, untimed loop). Seconds per whole run, median of repeats,
+the three called in turn (`timing.alternating`).
+
+    python benchmarks/asktell_speed.py            # writes its section of docs/benchmarks.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import jax
+import numpy as np
+
+jax.config.update("jax_enable_x64", True)
+
+import problems  # noqa: E402
+from edmo_jax import algorithms  # noqa: E402
+from callback_speed import NumpyF5  # noqa: E402  (benchmarks/)
+from doc_sections import write_section  # noqa: E402
+from timing import alternating  # noqa: E402
+
+
+def ask_tell_run(opt, key, fn):
+    """The caller's loop: the NumPy function on the rows that count; the Result."""
+    state = opt.init(key)
+    while not opt.done(state):
+        x, counted = opt.ask(state)
+        x, counted = np.asarray(x), np.asarray(counted)
+        f = np.full(len(x), np.nan)
+        f[counted] = fn(x[counted])
+        state = opt.tell(state, x, f)
+    return opt.result(state)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pop", type=int, default=20)
+    ap.add_argument("--iters", type=int, default=50)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args(argv)
+
+    jax_problem = problems.make("cec2017", 5, dim=10).replace(axis_objective=None)
+    host_fn = NumpyF5(jax_problem)
+    host_problem = problems.from_callback(host_fn, jax_problem.lower, jax_problem.upper)
+    key = jax.random.key(0)
+    lines = [
+        f"Command: `python benchmarks/asktell_speed.py --pop {args.pop} --iters {args.iters} "
+        f"--repeats {args.repeats}`. CEC2017 F5, D = 10 (generic BDFSS stencils: a host "
+        f"objective has no structured form), one run, N = {args.pop}, T = {args.iters}, "
+        f"float64, JAX {jax.__version__}, {jax.devices()[0].platform}; seconds per run, "
+        f"median of {args.repeats}, the three called in turn. The ask/tell loop's first "
+        f"run, which compiles each evaluation site, is given apart.",
+        "",
+        "| algorithm | `run`, JAX objective (s) | `run`, NumPy via `from_callback` (s) | "
+        "ask/tell loop, NumPy (s) | its first run (s) | host calls per run | evaluations |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name in ("EDMO", "CMA-ES"):
+        algorithm = algorithms.get(name)
+        config = algorithm.config(pop_size=args.pop, max_iters=args.iters)
+        run = jax.jit(algorithm.run)
+        opt = algorithm.ask_tell(problems.box(jax_problem.lower, jax_problem.upper), config)
+        host_fn.calls = 0
+        t0 = time.perf_counter()
+        res = ask_tell_run(opt, key, host_fn)
+        t_first, calls = time.perf_counter() - t0, host_fn.calls
+        t_jax, t_callback, t_loop = alternating(
+            [lambda: run(key, jax_problem, config), lambda: run(key, host_problem, config),
+             lambda: ask_tell_run(opt, key, host_fn)], args.repeats)
+        lines.append(f"| {name} | {t_jax:.3f} | {t_callback:.3f} | {t_loop:.3f} | "
+                     f"{t_first:.1f} | {calls} | {int(res.n_evals)} |")
+        print(lines[-1], flush=True)
+    text = "\n".join(lines)
+    if not args.no_write:
+        write_section("asktell_speed", "## Ask/tell from a Python loop", text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

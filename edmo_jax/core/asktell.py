@@ -1,0 +1,304 @@
+"""Ask/tell for every algorithm: the caller's own loop evaluates the candidates.
+
+    opt = asktell.AskTell(edmo, problem, config)  # or algorithms.get("EDMO").ask_tell(...)
+    state = opt.init(jax.random.key(0))               # population=x0: a warm start
+    while not opt.done(state):
+        x, counted = opt.ask(state)      # (B, D) points; (B,) the rows that count
+        f = np.full(len(x), np.nan)
+        f[counted] = my_objective(np.asarray(x)[counted])
+        state = opt.tell(state, x, f)
+    result = opt.result(state)           # the `loop.Result` that `run` returns
+
+Nothing is rewritten per algorithm. Each algorithm's `init` and `step` already
+send every evaluation through `accounting.evaluate` (the points of a batch) and
+`accounting.evaluate_axis` (BDFSS's stencils), in an order fixed when they are
+traced. Those are the *evaluation sites* of an iteration. `ask` replays the
+current `init` or `step` against a stand-in of the problem that answers the
+sites already told with the values told, and stops at the first site not told:
+its points, and the rows the budget lets count, are the ask. `tell` records
+the values; after the last site the stand-in answers every site and the
+algorithm's own `init` or `step` makes the next state. The keys are split as
+`loop.run_scan` splits them, so with the same values the run is `run`'s: the
+same counts, evaluations and budget stop, exactly, and the same values to the
+rounding of two XLA programs (each program fuses, and so contracts multiply-adds,
+its own way: a last bit may differ, a few ulps after a few iterations; tested to
+1e-12 with the JAX objective and 1e-9 with a NumPy one, tests/test_asktell.py).
+
+A replay recomputes the iteration's algorithm work up to the site asked (under
+`jax.jit` XLA drops what the ask does not need); the objective is evaluated
+only by the caller, once per point. A stencil site asks its `B * 2D` points,
+row by row `x + delta_k e_k` then `x - delta_k e_k`. Under an evaluation budget
+the rows past it are not counted (`counted` is False, their values are
+ignored) and `done` is True once the budget is spent; `result` then finishes
+the iterations left without evaluating anything, as `run` does.
+
+A problem with a structured stencil (the CEC and bbob functions) evaluates
+BDFSS's stencils by its `axis_objective` inside `run`; asked, they are explicit
+points, equal to rounding.
+
+`ask` and `tell` are pure and compiled per site (the site reached is static);
+they also trace inline in the caller's `jax.jit`. `init`, `done` and `result`
+run on the host. On host values `tell` refuses,
+with one-line ValueErrors, values of the wrong shape or type, points other
+than those asked (an out-of-order or stale tell), and non-finite points;
+values that are not finite in counted rows are the worst fitness, as in `run`.
+
+Not supported, with a one-line ValueError when asked: algorithms that
+differentiate the objective (GD-Adam, EDMO with gradient="autodiff") and
+evaluations made inside a loop of the algorithm's own (GWCA with
+reference_defects, which moves its agents one by one in a `lax.scan`).
+"""
+
+from __future__ import annotations
+
+import functools
+from types import ModuleType
+from typing import NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from edmo_jax.core import loop
+
+INIT, STEP = "init", "step"
+
+
+class _Asked(Exception):
+    """Raised by the stand-in at the first site not told: carries the ask."""
+
+    def __init__(self, points, counted):
+        super().__init__("ask")
+        self.points, self.counted = points, counted
+
+
+def _tracer_trace(a):
+    return a._trace if isinstance(a, jax.core.Tracer) else None
+
+
+def _outer(state):
+    """The trace a replay runs in (None on the host): a site evaluated in another,
+    inner one lies inside a loop of the algorithm's own."""
+    return next((t for t in map(_tracer_trace, jax.tree.leaves(state)) if t), None)
+
+
+class _StandIn:
+    """The problem as `init` and `step` see it during a replay: the sites already
+    told return their values; the first other site raises `_Asked` (or, with the
+    budget `spent`, gets NaN: no row of it counts). Every other attribute is the
+    problem's."""
+
+    def __init__(self, problem, told, outer, algorithm: str, spent: bool = False):
+        self._problem, self._told, self._outer = problem, told, outer
+        self._algorithm, self._site, self._spent = algorithm, 0, spent
+
+    def __getattr__(self, name):
+        if name in ("objective", "raw_objective"):
+            raise ValueError(f"ask/tell cannot drive {self._algorithm} with these settings: "
+                             "it differentiates the objective; use run with a JAX objective")
+        return getattr(self._problem, name)
+
+    def __call__(self, x):
+        raise ValueError(f"ask/tell cannot drive {self._algorithm}: it evaluates the "
+                         "objective outside the accounting")
+
+    def _next(self, points, counted):
+        trace = _tracer_trace(points)
+        if trace is not None and trace is not self._outer:
+            raise ValueError(f"ask/tell cannot drive {self._algorithm} with these settings: "
+                             "it evaluates inside a loop of its own; use run")
+        site, self._site = self._site, self._site + 1
+        if site < len(self._told):
+            return self._told[site]
+        if self._spent:  # the budget is spent: no row counts, any value does
+            return jnp.full(points.shape[:1], jnp.nan, points.dtype)
+        raise _Asked(points, counted)
+
+    def evaluate(self, x, counts):
+        return self._next(x, counts).astype(x.dtype)
+
+    def axis_perturbations(self, x, delta, counts=None):
+        b, d = x.shape
+        delta = jnp.broadcast_to(jnp.asarray(delta, x.dtype), (d,))
+        steps = jnp.diag(delta)
+        points = jnp.concatenate([x[:, None, :] + steps[None], x[:, None, :] - steps[None]],
+                                 axis=1).reshape(b * 2 * d, d)
+        rows = jnp.ones((b,), bool) if counts is None else counts
+        f = self._next(points, jnp.repeat(rows, 2 * d)).astype(x.dtype).reshape(b, 2 * d)
+        return f[:, :d], f[:, d:]
+
+
+@jax.tree_util.register_pytree_node_class
+class State:
+    """An ask/tell run: the algorithm's state (None until `init`'s sites are told),
+    the values told in the current `init` or `step`, the run's keys and its curve.
+    `stage` and the number of values told are static (each site traces once)."""
+
+    def __init__(self, inner, told, k_init, keys, population, curve, evals, stage: str):
+        self.inner, self.told, self.k_init, self.keys = inner, tuple(told), k_init, keys
+        self.population, self.curve, self.evals, self.stage = population, curve, evals, stage
+
+    def tree_flatten(self):
+        return ((self.inner, self.told, self.k_init, self.keys, self.population,
+                 self.curve, self.evals), self.stage)
+
+    @classmethod
+    def tree_unflatten(cls, stage, children):
+        return cls(*children, stage)
+
+    def _replace(self, **changes) -> "State":
+        fields = dict(inner=self.inner, told=self.told, k_init=self.k_init, keys=self.keys,
+                      population=self.population, curve=self.curve, evals=self.evals,
+                      stage=self.stage)
+        return State(**{**fields, **changes})
+
+
+class Ask(NamedTuple):
+    points: jax.Array  # (B, D)
+    counted: jax.Array  # (B,) bool: the rows that count (within the budget)
+
+
+class AskTell:
+    """Ask/tell over one algorithm module, problem and config (see the module
+    docstring). `algorithms.get(name).ask_tell(problem, config)` makes one by name,
+    with the name's preset.
+
+    `problem`: any `problems.Problem`; a replay reads its box, never its objective
+    (`problems.box(lower, upper)` is a problem with no objective, for a caller who
+    evaluates on the host). `compiler_options`: XLA's, for the compiled sites (as
+    `jax.jit`'s)."""
+
+    def __init__(self, module: ModuleType, problem, config=None, name: Optional[str] = None,
+                 compiler_options: Optional[dict] = None):
+        config = module.Config() if config is None else config
+        if not isinstance(config, module.Config):
+            raise ValueError(f"config must be a {module.__name__}.Config, got "
+                             f"{type(config).__name__}")
+        module.validate(problem, config)
+        loop.check_counts_fit(config)
+        self.module, self.problem, self.config = module, problem, config
+        self.name = name or module.__name__.rsplit(".", 1)[-1]
+        self.n_iters = module.n_iterations(problem, config)
+        # compiled once per site (a State's stage and told count are static)
+        jit = functools.partial(jax.jit, compiler_options=compiler_options)
+        self._ask, self._tell, self._spend = (jit(f) for f in (
+            self._ask_impl, self._tell_impl, self._spend_impl))
+        self._sites = {}  # stage -> its number of evaluation sites
+
+    # -- the replay -------------------------------------------------------------------
+    def _replay(self, state: State, told, spent: bool = False):
+        """Run the current stage against the stand-in: `("asked", Ask)` at the first
+        site not in `told`, or `("done", next inner state)`."""
+        try:
+            inner = self._replay_with(state, _StandIn(self.problem, told, _outer(state),
+                                                      self.name, spent))
+        except _Asked as asked:
+            return "asked", Ask(asked.points, asked.counted)
+        return "done", inner
+
+    def _replay_with(self, state: State, stand_in: "_StandIn"):
+        """The algorithm's own `init` or `step` of the current stage, on `stand_in`."""
+        if state.stage == INIT:
+            return self.module.init(state.k_init, stand_in, self.config, state.population)
+        key = state.keys[state.inner.tracker.iteration]
+        return self.module.step(state.inner, key, stand_in, self.config)[0]
+
+    def init(self, key: jax.Array, population: Optional[jax.Array] = None) -> State:
+        """A new run with `key`, split as `run` splits it (`population`: a warm start)."""
+        k_init, keys = loop.run_keys(key, self.n_iters)
+        dtype = self.problem.lower.dtype
+        return State(None, (), k_init, keys, population, jnp.zeros((self.n_iters,), dtype),
+                     jnp.zeros((self.n_iters,), loop.count_dtype()), INIT)
+
+    def done(self, state: State) -> bool:
+        """Every iteration made, or the evaluation budget spent (on the host)."""
+        if state.inner is None:
+            return False
+        tracker = state.inner.tracker
+        if int(tracker.iteration) >= self.n_iters:
+            return True
+        return self.config.max_evals is not None and int(tracker.total) >= self.config.max_evals
+
+    def ask(self, state: State) -> Ask:
+        """The points of the next evaluation site and the rows of them that count."""
+        return (self._ask_impl if _outer(state) else self._ask)(state)
+
+    def tell(self, state: State, x: jax.Array, f: jax.Array) -> State:
+        """The values `f (B,)` of the points `x (B, D)` of the last ask."""
+        # inside the caller's jit the methods trace inline (compiler options, if
+        # any, are the caller's to give)
+        tell = self._tell_impl if _outer(state) else self._tell
+        return tell(state, self._check_tell(self.ask(state), x, f))
+
+    def _ask_impl(self, state: State) -> Ask:
+        status, out = self._replay(state, state.told)
+        if status != "asked":  # cannot happen: tell moves on once a stage is done
+            raise ValueError("nothing to ask: the stage is complete")
+        return out
+
+    def _tell_impl(self, state: State, f: jax.Array) -> State:
+        told = state.told + (f,)
+        if len(told) < self._n_sites(state):
+            return state._replace(told=told)
+        status, inner = self._replay(state, told)
+        return self._advance(state, inner)
+
+    def _n_sites(self, state: State) -> int:
+        """The evaluation sites of the current stage, counted once by tracing it
+        (`jax.eval_shape`: nothing is compiled or run)."""
+        if state.stage not in self._sites:
+            def count(state):
+                stand_in = _StandIn(self.problem, (), _outer(state), self.name, spent=True)
+                self._replay_with(state, stand_in)
+                return stand_in._site
+            sites = []
+            jax.eval_shape(lambda s: sites.append(count(s)), state)
+            self._sites[state.stage] = sites[0]
+        return self._sites[state.stage]
+
+    def _spend_impl(self, state: State) -> State:
+        return self._advance(state, self._replay(state, state.told, spent=True)[1])
+
+    def _advance(self, state: State, inner) -> State:
+        """The state after a stage is done, as `loop.run_scan` makes it."""
+        if state.stage == INIT:
+            return state._replace(inner=loop.started(inner, self.problem), told=(), stage=STEP)
+        it = state.inner.tracker.iteration
+        inner = loop.next_iteration(inner)
+        return state._replace(inner=inner, told=(),
+                              curve=state.curve.at[it].set(inner.tracker.best_fitness),
+                              evals=state.evals.at[it].set(inner.tracker.total))
+
+    def _check_tell(self, asked: Ask, x, f):
+        b, d = asked.points.shape
+        if tuple(np.shape(x)) != (b, d):
+            raise ValueError(f"tell got points of shape {tuple(np.shape(x))}, but the last "
+                             f"ask gave ({b}, {d}): tell the points of the last ask")
+        if tuple(np.shape(f)) != (b,):
+            raise ValueError(f"tell needs one value per point asked, shape ({b},), got "
+                             f"{tuple(np.shape(f))}")
+        if not (jnp.issubdtype(jnp.result_type(f), jnp.floating)
+                or jnp.issubdtype(jnp.result_type(f), jnp.integer)):
+            raise ValueError(f"tell needs real values, got {jnp.result_type(f)}")
+        host = not any(isinstance(a, jax.core.Tracer) for a in (x, f, asked.points))
+        if host:
+            xs, want = np.asarray(x), np.asarray(asked.points)
+            if not np.all(np.isfinite(xs)):
+                raise ValueError("tell got non-finite points: tell the points of the last ask")
+            if not np.array_equal(xs, want):
+                raise ValueError("tell got points other than those of the last ask (an "
+                                 "out-of-order or repeated tell); ask again and tell its points")
+        return jnp.asarray(f, asked.points.dtype)
+
+    def result(self, state: State) -> loop.Result:
+        """The `Result` of the run, as `run` returns it. With the budget spent, what is
+        left of the run is made here (it evaluates nothing: no row counts)."""
+        if state.inner is None:
+            raise ValueError("no result before the initial population's values are told")
+        while int(state.inner.tracker.iteration) < self.n_iters:
+            if not self.done(state):
+                left = self.n_iters - int(state.inner.tracker.iteration)
+                raise ValueError(f"the run is not done: {left} iterations are left to "
+                                 "ask and tell")
+            state = self._spend(state)
+        return loop.make_result(state.inner, state.curve, state.evals)

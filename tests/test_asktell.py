@@ -1,0 +1,147 @@
+"""Ask/tell (`edmo_jax.core.asktell`): a caller's own loop, against `run`.
+
+The mechanism is a replay of the algorithm's own `init` and `step`, so nothing
+may differ from `run` but the programs that compute it: the counts, evaluations
+and budget stop are equal exactly, and the values to the rounding of two XLA
+programs (XLA fuses, and so contracts multiply-adds, per program: a last bit
+can differ; measured, a few ulps after 5 iterations): 1e-12 with the JAX
+objective, 1e-9 with a NumPy one.
+"""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import fast_compile
+import problems
+from edmo_jax import algorithms
+
+D = 3
+ALGORITHMS = ["EDMO", "DMO", "CMA-ES", "L-SHADE", "jSO"]
+LOWER, UPPER = -5.0 * np.ones(D), 5.0 * np.ones(D)
+
+
+def _numpy_sphere(x):
+    return np.sum((np.asarray(x) - 0.5) ** 2, axis=-1)
+
+
+SPHERE = problems.from_function(lambda x: jnp.sum((x - 0.5) ** 2), LOWER, UPPER)
+
+
+def _drive(opt, key, objective, limit=None):
+    """The caller's loop: evaluate the counted rows only; returns (state, rows sent)."""
+    state, sent = opt.init(key), 0
+    while not opt.done(state) and (limit is None or sent < limit):
+        x, counted = opt.ask(state)
+        x, counted = np.asarray(x), np.asarray(counted)
+        f = np.full(len(x), np.nan)
+        if counted.any():
+            f[counted] = np.asarray(objective(x[counted]))
+        sent += int(counted.sum())
+        state = opt.tell(state, x, f)
+    return state, sent
+
+
+@functools.lru_cache(maxsize=None)
+def _ask_tell(name, **budget):
+    """One AskTell per algorithm and budget, its sites compiled once for the tests
+    here (a replay reads the box, never the objective: one serves every objective)."""
+    algorithm = algorithms.get(name)
+    config = algorithm.config(pop_size=10, **(budget or dict(max_iters=5)))
+    return algorithm.ask_tell(problems.box(LOWER, UPPER), config,
+                              compiler_options=fast_compile.OPTIONS)
+
+
+def _fields(result):
+    return {k: v for k, v in result._asdict().items() if v is not None}
+
+
+def _assert_equal_to(result, expected, rtol):
+    for field, value in _fields(expected).items():
+        got = getattr(result, field)
+        if jnp.issubdtype(jnp.asarray(value).dtype, jnp.integer):
+            np.testing.assert_array_equal(got, value, err_msg=field)  # counts: exact
+        else:
+            np.testing.assert_allclose(np.asarray(got, float), np.asarray(value, float),
+                                       rtol=rtol, atol=rtol, err_msg=field)
+
+
+@pytest.mark.parametrize("name", ALGORITHMS)
+def test_ask_tell_is_run_with_the_jax_objective(name):
+    opt, key = _ask_tell(name), jax.random.key(7)
+    state, sent = _drive(opt, key, jax.jit(SPHERE.__call__))
+    expected = fast_compile.jit(opt.module.run)(key, SPHERE, opt.config)
+    _assert_equal_to(opt.result(state), expected, 1e-12)
+    assert sent == int(expected.n_evals) and int(state.inner.tracker.iteration) == 5
+
+
+@pytest.mark.parametrize("name", ALGORITHMS)
+def test_ask_tell_with_a_numpy_objective_is_run_to_rounding(name):
+    opt, key = _ask_tell(name), jax.random.key(11)
+    result = opt.result(_drive(opt, key, _numpy_sphere)[0])
+    expected = fast_compile.jit(opt.module.run)(key, SPHERE, opt.config)
+    _assert_equal_to(result, expected, 1e-9)
+
+
+@pytest.mark.parametrize("name", ["DMO", "CMA-ES"])
+def test_an_evaluation_budget_stops_ask_tell_where_it_stops_run(name):
+    """The host is sent exactly the evaluations `run` counts, never past the budget,
+    and the result (its final population included) is `run`'s."""
+    opt, key = _ask_tell(name, max_evals=97), jax.random.key(5)
+    state, sent = _drive(opt, key, _numpy_sphere)
+    result = opt.result(state)
+    expected = fast_compile.jit(opt.module.run)(key, SPHERE, opt.config)
+    assert sent == int(result.n_evals) == int(expected.n_evals) <= 97
+    _assert_equal_to(result, expected, 1e-9)
+
+
+def test_each_bad_tell_is_one_line():
+    opt = _ask_tell("DMO")
+    state = opt.init(jax.random.key(0))
+    x, _ = opt.ask(state)
+    f = _numpy_sphere(x)
+    cases = {
+        "one value per point": (x, f[:-1]),
+        "points of shape": (np.asarray(x)[:-1], f[:-1]),
+        "real values": (x, f.astype(complex)),
+        "non-finite points": (np.where(np.eye(len(x), D, dtype=bool), np.nan, x), f),
+        "other than those of the last ask": (np.asarray(x) * 0.5, f),
+    }
+    for words, (points, values) in cases.items():
+        with pytest.raises(ValueError, match=words) as err:
+            opt.tell(state, points, values)
+        assert "\n" not in str(err.value)
+    told = opt.tell(state, x, f)
+    with pytest.raises(ValueError, match="other than those of the last ask"):
+        opt.tell(told, x, f)  # the same tell again: out of order
+    with pytest.raises(ValueError, match="not done"):
+        opt.result(told)
+
+
+def test_what_ask_tell_cannot_drive_is_refused_in_one_line():
+    gd = algorithms.get("GD-Adam")
+    opt = gd.ask_tell(SPHERE, gd.config(pop_size=4, max_iters=2))
+    state = opt.init(jax.random.key(0))
+    x, _ = opt.ask(state)  # init's population is a plain batch
+    state = opt.tell(state, x, _numpy_sphere(x))
+    with pytest.raises(ValueError, match="differentiates the objective"):
+        opt.ask(state)
+    with pytest.raises(ValueError, match="box with no objective"):
+        jax.jit(problems.box(LOWER, UPPER).__call__)(np.zeros(D))
+
+
+def test_ask_and_tell_jit_as_the_caller_writes_them():
+    """`jax.jit(opt.ask)` and `jax.jit(opt.tell)` give what the methods give."""
+    algorithm = algorithms.get("DE")
+    opt = algorithm.ask_tell(SPHERE, algorithm.config(pop_size=6, max_iters=2))
+    ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
+    state = plain = opt.init(jax.random.key(1))
+    while not opt.done(state):
+        x, _ = ask(state)
+        np.testing.assert_array_equal(x, opt.ask(plain).points)
+        f = jnp.asarray(_numpy_sphere(x))
+        state, plain = tell(state, x, f), opt.tell(plain, x, f)
+    np.testing.assert_array_equal(opt.result(state).curve, opt.result(plain).curve)

@@ -167,6 +167,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "the functions every algorithm finished (default: refuse)")
     p.add_argument("--reference", default=None,
                    help="reference algorithm of the tests (default: the sweep's)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the archive and report of another sweep in --out "
+                        "(default: refuse)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("merge", help="join parts of one sweep into one archive",
@@ -177,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "`edmo report OUT` writes its report.")
     p.add_argument("parts", nargs="+", help="results directories or archives of one sweep")
     p.add_argument("--out", required=True, help="folder for the merged archive.npz")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the archive (and report) of another sweep in --out "
+                        "(default: refuse)")
     p.set_defaults(func=cmd_merge)
 
     # The studies' subcommands: `edmo engineering` and `edmo uav`. Each study module
@@ -246,8 +252,9 @@ def _replace(base, args, names=()):
     if args.algorithms is not None and "algorithms" not in fields:
         fields["algorithms"] = tuple(args.algorithms)
         labels = [a.label for a in algorithms_from(args.algorithms)]
-        if fields.get("reference", base.reference) not in labels + [None]:
+        if "reference" not in fields and base.reference not in labels + [None]:
             fields["reference"] = None  # the base's reference is not among them
+        # a --reference given that is not among them: refused by Sweep, before any work
     fields.update(_overrides(args))
     fields["budget"] = base.budget.override(args.pop, args.iters, args.evals, args.evals_per_dim)
     return dataclasses.replace(base, **fields)
@@ -286,7 +293,13 @@ def ablation_sweep(args):
 
 
 def _execute(sweep, args) -> int:
-    from edmo_jax.experiments import distributed, report, sweep as experiment
+    from edmo_jax.experiments import distributed, files, report, sweep as experiment
+    if not args.no_report:  # what the report would refuse, refused before any cell
+        if not getattr(args, "shared_dir", False):  # (workers create it together)
+            experiment.Store.open(args.out, sweep, write=False)  # another sweep's directory
+        files.refuse_links(args.out, ("report.md", "archive.npz", "tables", "plots"))
+        report.check_target(args.out, sweep.spec(), [c.id for c in sweep.cells()],
+                            results=False)
     t0 = time.perf_counter()
     shared = getattr(args, "shared_dir", False)
     store = experiment.run(sweep, args.out, n_devices=args.devices, progress=not args.quiet,
@@ -331,7 +344,7 @@ def cmd_bench(args) -> int:
         distributed.initialize(args.coordinator, args.num_processes, args.process_id)
     setup_jax(args)
     sweep = bench_sweep(args)
-    if not args.out:
+    if args.out is None:
         args.out = f"edmo-{args.preset or 'bench'}"
     if instances is not None:
         return _execute_coco(sweep, instances, args)
@@ -387,8 +400,10 @@ def _study_report(arc, args) -> int:
         raise ValueError(f"{' '.join(given)}: options of a sweep's report; {arc.root} is the "
                          f"{arc.kind} study's archive (edmo report {arc.root} rebuilds it)")
     import jax
+    from edmo_jax.experiments import report
     jax.config.update("jax_enable_x64", bool(arc.spec["x64"]))  # re-evaluated as it ran
     out = args.out or os.path.dirname(arc.root) or "."
+    report.check_target(out, arc.spec, arc.meta["cells"], args.overwrite, kind=arc.kind)
     if arc.kind == "uav":
         written = uav.write_report(arc, out, plots=not args.no_plots)
     else:
@@ -409,20 +424,24 @@ def cmd_report(args) -> int:
                            formats=tuple(args.formats), per_function_plots=args.per_function,
                            dpi=args.dpi,
                            extra_text=open(args.note).read() if args.note else "",
-                           partial=args.partial, reference=args.reference)
+                           partial=args.partial, reference=args.reference,
+                           overwrite=args.overwrite)
     print(f"report: {written['report'][0]} ({len(written['tables'])} tables, "
           f"{len(written['plots'])} plots)")
     return 0
 
 
 def cmd_merge(args) -> int:
-    from edmo_jax.experiments import archive, report
+    from edmo_jax.experiments import archive, files, report
     parts = []
     for path in args.parts:
         arc, cells = report.source(path)
-        parts.append(arc if arc is not None else archive.pack(cells))
+        parts.append(arc if arc is not None else archive.part(cells))
     merged = archive.merge(parts)
-    path = archive.save(merged, os.path.join(args.out, archive.FILE))
+    files.refuse_links(args.out, (archive.FILE,))
+    if report.check_target(args.out, merged.spec, merged.meta["cells"], args.overwrite):
+        report.remove_report(args.out)  # the replaced sweep's report: no longer its archive's
+    path = archive.save(merged, os.path.join(args.out, archive.FILE), root=args.out)
     missing = len(merged.missing())
     print(f"archive: {path} ({len(merged.meta['cells'])} cells from {len(parts)} parts"
           + (f"; {missing} still missing: `edmo report {args.out} --partial`)" if missing
@@ -451,6 +470,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
+        return 2
+    empty = [f"--{k.replace('_', '-')}" if k != "dir" else k.upper()
+             for k in ("out", "dir", "note", "cache_dir") if getattr(args, k, None) == ""]
+    empty += ["PARTS"] if "" in (getattr(args, "parts", None) or ()) else []
+    if empty:  # "" is no path: never the current directory or a default
+        print(f"edmo: error: {', '.join(empty)}: an empty path; give a directory or file",
+              file=sys.stderr)
         return 2
     import matplotlib
     matplotlib.use("Agg")  # the CLI only saves figures; a program may set its backend

@@ -56,9 +56,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from edmo_jax.experiments import store
+from edmo_jax.experiments import files, schema, store
 from edmo_jax.experiments.results import Results
-from edmo_jax.experiments.spec import Budget, Cell, frozen_options, spec_problems
+from edmo_jax.experiments.spec import Budget, Cell, frozen_options, spec_diff, spec_problems
 
 FORMAT = 1
 FILE = "archive.npz"
@@ -338,6 +338,27 @@ def of(results, positions: bool = False) -> Archive:
 
 
 # -------------------------------------------------------------------------- merge
+def part(results: Results) -> Archive:
+    """The archive of a results directory, as a part of a `merge`. A part may lack
+    cells (another job computes them), but one holding a damaged cell, or the file
+    of a cell that is not its spec's (a manifest edited, or a cell of another
+    sweep), is refused with a one-line ValueError: running the sweep again sets
+    such cells aside and computes them."""
+    damaged = [(c.id, why) for c, state, why in results.missing() if state == "damaged"]
+    if damaged:
+        raise ValueError(f"{results.root}: cell {damaged[0][0]} is damaged ({damaged[0][1]}); "
+                         "run the sweep again to set it aside and compute it, then merge")
+    ids = {Cell(a, results.suite, f, d).id for f, d in results.problems for a in results.labels}
+    folder = os.path.join(results.root, store.CELLS)
+    stray = sorted(n for n in os.listdir(folder) if n.endswith(".json")
+                   and n[:-len(".json")] not in ids) if os.path.isdir(folder) else []
+    if stray:
+        raise ValueError(f"{folder}/{stray[0]} is not a cell of the sweep in "
+                         f"{os.path.join(results.root, store.MANIFEST)} (its spec names "
+                         "other cells); restore the manifest, or move the cell away")
+    return pack(results)
+
+
 def merge(archives: List[Archive]) -> Archive:
     """One archive of the cells of several archives of the same sweep (the same
     spec: the parts of a job array split with `sweep.run(functions=...)`, or a
@@ -357,8 +378,7 @@ def merge(archives: List[Archive]) -> Archive:
             raise ValueError(f"{name} is a {arc.kind!r} study's archive; only sweep "
                              "archives (a report's) merge")
         if arc.manifest["spec"] != first.manifest["spec"]:
-            keys = sorted(k for k in set(arc.spec) | set(first.spec)
-                          if arc.spec.get(k) != first.spec.get(k))
+            keys = spec_diff(arc.spec, first.spec)
             raise ValueError(f"{name} is of another sweep than {first.root or 'the first'} "
                              f"(its spec differs in {keys}); only parts of one sweep merge")
         for key in ("band_points", "grid_per_decade", "format"):
@@ -447,8 +467,9 @@ def _checksum(members: Dict[str, bytes]) -> str:
     return h.hexdigest()
 
 
-def save(arc: Archive, path: str) -> str:
-    """Write `arc` to `path` (temporary name, then renamed); returns `path`."""
+def save(arc: Archive, path: str, root: Optional[str] = None) -> str:
+    """Write `arc` to `path` (`files.write`: a temporary name, then renamed; never
+    through a link, never outside `root`, default the file's folder); returns `path`."""
     members = {f"{k}.npy": _npy(v) for k, v in sorted(arc.arrays.items())}
     members["meta.npy"] = _npy(np.frombuffer(json.dumps(
         arc.meta, sort_keys=True, separators=(",", ":")).encode(), dtype=np.uint8))
@@ -462,13 +483,13 @@ def save(arc: Archive, path: str) -> str:
                 info.external_attr = 0o644 << 16
                 z.writestr(info, data, compresslevel=9)
 
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    store.atomic_write(path, write)
+    files.write(path, write, root or os.path.dirname(os.path.abspath(path)))
     return path
 
 
 def load(path: str, reference: Optional[str] = None) -> Archive:
-    """The archive at `path`; a damaged or foreign file is a one-line ValueError."""
+    """The archive at `path`; a damaged or foreign file, or metadata that does not
+    fit `schema.ARCHIVE` and its arrays, is a one-line ValueError."""
     def bad(why):
         return ValueError(f"{path}: {why}; rebuild it with `edmo report` from the "
                           "results directory, or restore it from the repository")
@@ -495,8 +516,9 @@ def load(path: str, reference: Optional[str] = None) -> Archive:
         if str(e).startswith(path):
             raise
         raise bad(f"a member cannot be read ({e})") from None
-    if meta.get("format") != FORMAT:
+    if isinstance(meta, dict) and meta.get("format") != FORMAT:
         raise bad(f"archive format {meta.get('format')!r}, this code reads {FORMAT}")
+    schema.archive(path, meta, arrays)
     return Archive(arrays, meta, path, reference)
 
 
@@ -515,7 +537,5 @@ def locate(path: str) -> Optional[str]:
     archive a folder holds when it holds no cell; None for a results directory."""
     if os.path.isfile(path):
         return path
-    cells = os.path.join(path, store.CELLS)
-    has_cells = os.path.isdir(cells) and any(n.endswith(".json") for n in os.listdir(cells))
     candidate = os.path.join(path, FILE)
-    return candidate if os.path.isfile(candidate) and not has_cells else None
+    return candidate if os.path.isfile(candidate) and not store.holds_cells(path) else None

@@ -10,9 +10,9 @@ refused before anything is written (`check`).
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import os
+import re
 import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
@@ -26,7 +26,7 @@ from edmo_jax.experiments import claims, distributed, provenance
 from edmo_jax.experiments.bundling import bundle
 from edmo_jax.experiments.programs import (Programs, cell_program, compile_cache, compile_cell,
                                            leaf_signature)
-from edmo_jax.experiments.spec import Cell, Sweep, problem_tag, run_keys
+from edmo_jax.experiments.spec import Cell, Sweep, config_json, problem_tag, run_keys
 from edmo_jax.experiments.store import Store
 
 
@@ -201,7 +201,7 @@ def _run(sweep, out_dir, n_devices, progress, callback, stream, shared,
             "suite": cell.suite, "function": cell.function, "dim": cell.dim,
             "problem": original.name, "optimum": original.optimum, "runs": sweep.runs,
             "seed_tag": problem_tag(cell.suite, cell.function, cell.dim),
-            "config": _config_json(cfg), "phases": phases,
+            "config": config_json(cfg), "phases": phases,
             "n_evals": {"min": int(arrays["n_evals"].min()), "max": int(arrays["n_evals"].max()),
                         "mean": float(arrays["n_evals"].mean())},
             "evals_by_phase": dict(zip(phases, arrays["evals_by_phase"].sum(0).tolist())),
@@ -297,10 +297,10 @@ def check(all_configs: Dict[int, Dict[str, Tuple[Any, Any]]],
                 jax.eval_shape(cell_program(algo, cfg), kd, problems_at[0])
             except ValueError as e:
                 raise ValueError(f"{label} at D = {dim}: {e}") from None
+            except OverflowError as e:  # a size derived from an option, round(rate * N)
+                why = re.sub(r"\d{12,}", lambda m: f"{m.group()[:3]}...({len(m.group())} "
+                             "digits)", str(e).split("\n")[0])
+                raise ValueError(f"{label} at D = {dim}: a size derived from its options "
+                                 f"overflows an integer of the program ({why}); give "
+                                 "smaller option values") from None
 
-
-def _config_json(cfg) -> dict:
-    if dataclasses.is_dataclass(cfg):
-        return {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg)
-                if isinstance(getattr(cfg, f.name), (int, float, str, bool, type(None)))}
-    return {"repr": repr(cfg)}

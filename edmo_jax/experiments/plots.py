@@ -15,6 +15,7 @@ zero).
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from typing import Optional, Sequence
@@ -25,7 +26,7 @@ from typing import Optional, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 
-from edmo_jax.experiments import archive
+from edmo_jax.experiments import archive, files
 
 FLOOR = 1e-8
 XAXES = ("iterations", "evaluations")
@@ -151,18 +152,31 @@ def _rotate(ax):
         label.set_fontsize("small")
 
 
-def save(fig, stem: str, formats: Sequence[str] = ("png", "pdf"), dpi: int = 110) -> list:
-    """Write `fig` as `<stem>.<fmt>` for each format; returns the paths.
+def check_formats(formats: Sequence[str]) -> None:
+    """The figure formats are ones matplotlib writes (one-line ValueError naming them)."""
+    from matplotlib.figure import Figure
+    valid = sorted(Figure().canvas.get_supported_filetypes())
+    bad = [f for f in formats if f not in valid]
+    if bad or not formats:
+        raise ValueError(f"figure formats {bad or list(formats)}: not formats matplotlib "
+                         f"writes; valid: {valid}")
+
+
+def save(fig, stem: str, formats: Sequence[str] = ("png", "pdf"), dpi: int = 110,
+         root: Optional[str] = None) -> list:
+    """Write `fig` as `<stem>.<fmt>` for each format (`files.write`: inside `root`,
+    default the stem's folder, atomically, never through a link); returns the paths.
 
     The layout is computed for the first format and kept for the others: the
     constrained layout measures every tick label again at each draw
     (docs/benchmarks.md)."""
-    os.makedirs(os.path.dirname(stem) or ".", exist_ok=True)
+    root = root if root is not None else (os.path.dirname(stem) or ".")
     paths = []
     for fmt in formats:
         path = f"{stem}.{fmt}"
-        fig.savefig(path, dpi=dpi)
-        paths.append(path)
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=dpi)
+        paths.append(files.write(path, buf.getvalue(), root))
         fig.set_layout_engine("none")  # the axes keep the positions just computed
     plt.close(fig)
     return paths

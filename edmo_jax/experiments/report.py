@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Dict, List, NamedTuple, Optional, Sequence
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from edmo_jax.experiments import archive, store
+from edmo_jax.experiments import archive, files, schema, store
 from edmo_jax.experiments.paper_comparison import (PAPER_FACTOR, paper_comparison, paper_error,
                                                    paper_ratio)
 from edmo_jax.experiments.report_tables import (ABLATION_VARIANTS, EQUAL_EVALS, AtEvaluations,
@@ -28,19 +28,22 @@ from edmo_jax.experiments.report_tables import (ABLATION_VARIANTS, EQUAL_EVALS, 
                                                 equal_evals_csv, fmt, gamma_table, headline,
                                                 main_table, runs_csv, summaries)
 from edmo_jax.experiments.results import load as load_results
-from edmo_jax.experiments.spec import Budget, Cell
+from edmo_jax.experiments.spec import Budget, Cell, spec_diff
 
 __all__ = [
     "ABLATION_VARIANTS", "AtEvaluations", "EQUAL_EVALS", "PAPER_FACTOR", "Table",
-    "budget_label", "build", "details_csv", "equal_evals_csv", "fmt", "gamma_table",
-    "headline", "incomplete_message", "main_table", "paper_comparison", "paper_error",
-    "paper_ratio", "runs_csv", "source", "summaries", "summary_json",
+    "budget_label", "build", "check_target", "details_csv", "equal_evals_csv", "fmt",
+    "gamma_table", "headline", "incomplete_message", "main_table", "paper_comparison",
+    "paper_error", "paper_ratio", "remove_report", "runs_csv", "source", "summaries",
+    "summary_json",
 ]
 
 
 def _check_out(out: str) -> None:
     """The report's directory can be made: its nearest existing ancestor is a
     directory (one-line ValueError otherwise, before anything is written)."""
+    if not out:  # never the current directory by default
+        raise ValueError("the output directory is an empty path; give a directory")
     path = os.path.abspath(out)
     while not os.path.exists(path):
         path = os.path.dirname(path)
@@ -93,24 +96,16 @@ def _partial_section(results) -> List[str]:
     return lines
 
 
-def _write(path: str, text: str) -> str:
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    with open(path, "w") as fh:
-        fh.write(text)
-    return path
+def _write(out: str, path: str, text: str) -> str:
+    """`text` into `path` inside the report's directory `out` (`files.write`)."""
+    return files.write(path, text, out)
 
 
 def _timing(results) -> dict:
     cells = results.manifest.get("cells", {})
     comp = sum(c.get("compile_s", 0.0) for c in cells.values())
     run = sum(c.get("run_s", 0.0) for c in cells.values())
-    by = {}
-    for c in cells.values():
-        b = by.setdefault(c["label"], {"compile_s": 0.0, "run_s": 0.0, "evals": []})
-        b["compile_s"] += c.get("compile_s", 0.0)
-        b["run_s"] += c.get("run_s", 0.0)
-        b["evals"].append(c["n_evals"]["mean"])
-    return {"compile_s": comp, "run_s": run, "by_label": by, "n_cells": len(cells)}
+    return {"compile_s": comp, "run_s": run, "n_cells": len(cells)}
 
 
 def source(root: str, reference: Optional[str] = None):
@@ -120,16 +115,6 @@ def source(root: str, reference: Optional[str] = None):
     if path is not None:
         return archive.load(path, reference), None
     return None, load_results(root, reference)
-
-
-def _study_kind(path: str) -> Optional[str]:
-    """The kind of the archive at `path` when it is a study's (not a sweep's); None
-    when there is none, or a damaged one (the cells then rebuild it)."""
-    try:
-        kind = archive.load(path).kind if os.path.exists(path) else "sweep"
-    except ValueError:
-        return None
-    return None if kind == "sweep" else kind
 
 
 class _Figures(NamedTuple):
@@ -145,7 +130,7 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
           formats: Sequence[str] = ("png", "pdf"), convergence_x: Sequence[str] =
           ("iterations", "evaluations"), per_function_plots: bool = False,
           extra_text: str = "", dpi: int = 110, partial: bool = False,
-          reference: Optional[str] = None) -> Dict[str, List[str]]:
+          reference: Optional[str] = None, overwrite: bool = False) -> Dict[str, List[str]]:
     """Write archive.npz, report.md, tables/ and plots/ for the results in `root`
     (into `out`, default `root`, or the archive's folder). Returns {"archive": [...],
     "tables": [...], "plots": [...], "report": [...]}.
@@ -156,10 +141,16 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
     An incomplete sweep (a cell missing or damaged) is refused unless `partial`;
     then the report lists what is missing and ranks only the complete functions.
     `reference`: the algorithm the tests compare against (default: the manifest's).
+    An `out` holding another sweep's archive or results (`check_target`) is
+    refused unless `overwrite`; then the files of the old report that this one
+    does not write (in tables/ and plots/) are removed. Every file is written
+    with `files.write` (inside `out`, never through a link, atomically).
     """
     arc, cells = source(root, reference)
-    out = out or (root if arc is None else os.path.dirname(arc.root) or ".")
-    incomplete = _refuse_early(root, out, arc, cells, partial)
+    if out is None:
+        out = root if arc is None else os.path.dirname(arc.root) or "."
+    incomplete, replaced = _refuse_early(root, out, arc, cells, partial, overwrite,
+                                         formats if plots else (), dpi)
     path = _place_archive(arc, cells, out)
     results = archive.load(path, reference)
     written = {"archive": [path], "tables": [], "plots": [], "report": []}
@@ -172,26 +163,106 @@ def build(root: str, out: Optional[str] = None, plots: bool = True,
     figures = _Figures(formats, convergence_x, per_function_plots, dpi) if plots else None
     for dim in results.dims:
         md += _dimension_section(results, dim, heads.get(dim), out, written, figures)
-    written["report"].append(_write(os.path.join(out, "report.md"), "\n".join(md)))
+    written["report"].append(_write(out, os.path.join(out, "report.md"), "\n".join(md)))
+    if replaced:  # the old report's files this one did not write
+        remove_report(out, [p for paths in written.values() for p in paths])
     return written
 
 
-def _refuse_early(root: str, out: str, arc, cells, partial: bool) -> Optional[str]:
-    """Refuse, before anything is written, an output directory that cannot be made,
-    an incomplete sweep (unless `partial`), a study's archive, and an output whose
-    archive is a study's; returns the incomplete message (None: complete)."""
+def check_target(out: str, spec: dict, cells: Sequence[str], overwrite: bool = False,
+                 kind: str = "sweep", results: bool = True) -> bool:
+    """Refuse (one-line ValueError) to write an archive of `spec` holding the cells
+    `cells` into `out` when `out` holds another sweep's results, unless `overwrite`:
+    a manifest.json (a results directory) of another spec, or one that cannot be
+    read (`results`: checked); an archive.npz of another kind or spec, or one that
+    cannot be read (but beside the cells it is packed from: that one is rewritten
+    from them), or one of this spec holding cells that the new one lacks (they
+    would be lost). Returns whether `out` holds another sweep's archive (replaced
+    under `overwrite`)."""
+    hint = "give another --out, or --overwrite to replace it"
+    manifest = os.path.join(out, store.MANIFEST)
+    if results and os.path.lexists(manifest):
+        try:
+            m = schema.manifest(manifest, store.read_json(manifest, "the manifest"))
+            why = None if m["spec"] == spec else (
+                f"{out} is the results directory of another sweep (its spec differs in "
+                f"{spec_diff(m['spec'], spec)})")
+        except (ValueError, OSError) as e:
+            why = f"{out} holds a manifest that cannot be read ({e})"
+        if why and not overwrite:
+            raise ValueError(f"{why}; {hint}")
+    path = os.path.join(out, archive.FILE)
+    if not os.path.lexists(path):
+        return False
+    own = store.holds_cells(out)
+    try:
+        old = archive.load(path)
+    except (ValueError, OSError) as e:
+        if own:
+            return False  # rewritten from the cells beside it
+        why = f"{path} cannot be read ({e})"
+    else:
+        lost = sorted(set(old.meta["cells"]) - set(cells))
+        if old.kind != kind:
+            why = (f"{path} is a {old.kind} archive: writing a {kind} report here would "
+                   "replace it")
+        elif old.spec != spec:
+            why = (f"{path} is the archive of another sweep (its spec differs in "
+                   f"{spec_diff(old.spec, spec)})")
+        elif lost:
+            why = (f"{path} holds {len(lost)} cells that the new archive lacks (e.g. "
+                   f"{lost[0]}); they would be lost: merge the parts (`edmo merge`)")
+        else:
+            return False
+    if not overwrite:
+        raise ValueError(f"{why}; {hint}")
+    return True
+
+
+def remove_report(out: str, keep: Sequence[str] = ()) -> None:
+    """Remove the report in `out` (report.md, the files of tables/ and plots/) but
+    for the files `keep`: the report of a sweep whose archive was replaced. A link
+    among them is refused (`files.refuse_links`), never followed."""
+    names = ("report.md", "tables", "plots")
+    files.refuse_links(out, names)
+    keep = {os.path.abspath(p) for p in keep}
+    paths = [os.path.join(out, names[0])] + [
+        os.path.join(out, sub, n) for sub in names[1:] if os.path.isdir(os.path.join(out, sub))
+        for n in sorted(os.listdir(os.path.join(out, sub)))]
+    for p in paths:
+        if os.path.isfile(p) and os.path.abspath(p) not in keep:
+            os.remove(p)
+
+
+def _refuse_early(root: str, out: str, arc, cells, partial: bool, overwrite: bool = False,
+                  formats: Sequence[str] = (), dpi: int = 110) -> Tuple[Optional[str], bool]:
+    """Refuse, before anything is written: an output directory that cannot be made,
+    bad figure formats or resolution, an incomplete sweep (unless `partial`), a
+    study's archive, links among the report's files, and an output that holds
+    another sweep's archive or results (`check_target`, unless `overwrite`).
+    Returns the incomplete message (None: complete), and whether another sweep's
+    archive is replaced."""
     _check_out(out)
-    incomplete = incomplete_message(root if arc is None else arc.root, arc or cells)
+    if formats:
+        from edmo_jax.experiments import plots as P
+        P.check_formats(formats)
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or dpi < 1:
+        raise ValueError(f"dpi must be a positive int, got {dpi!r}")
+    res = arc or cells
+    incomplete = incomplete_message(root if arc is None else arc.root, res)
     if incomplete and not partial:
         raise ValueError(incomplete)
-    path = os.path.join(out, archive.FILE)
     if arc is not None and arc.kind != "sweep":
         raise ValueError(f"{arc.root} is a {arc.kind} archive; rebuild it with `edmo report "
                          f"{arc.root}`, which writes that study's own report")
-    if arc is None and _study_kind(path):
-        raise ValueError(f"{path} is a {_study_kind(path)} archive: writing a sweep report "
-                         "here would replace it; give another --out")
-    return incomplete
+    path = os.path.join(out, archive.FILE)
+    rewrite = arc is None or not (os.path.exists(path) and os.path.samefile(path, arc.root))
+    files.refuse_links(out, ("report.md", "tables", "plots") + ((archive.FILE,) if rewrite
+                                                               else ()))
+    done = [Cell(a, res.suite, f, d).id for f, d in res.problems for a in res.labels
+            if res.has(a, f, d)]
+    replaced = check_target(out, res.spec, done, overwrite) if rewrite else False
+    return incomplete, replaced
 
 
 def _place_archive(arc, cells, out: str) -> str:
@@ -199,11 +270,10 @@ def _place_archive(arc, cells, out: str) -> str:
     read (nothing is written where it is that file already); returns its path."""
     path = os.path.join(out, archive.FILE)
     if arc is None:
-        archive.save(archive.pack(cells), path)
+        archive.save(archive.pack(cells), path, root=out)
     elif not (os.path.exists(path) and os.path.samefile(path, arc.root)):
         data = open(arc.root, "rb").read()
-        os.makedirs(out, exist_ok=True)
-        store.atomic_write(path, lambda fh: fh.write(data))
+        files.write(path, data, out)
     return path
 
 
@@ -268,19 +338,20 @@ def _dimension_section(results, dim: int, s: Optional[dict], out: str,
     return md
 
 
-def _write_table(stem: str, table: Table) -> List[str]:
+def _write_table(out: str, stem: str, table: Table) -> List[str]:
     """`table` as `<stem>.md`, `.csv` and `.tex`; returns the paths."""
-    return [_write(stem + ".md", table.markdown()), _write(stem + ".csv", table.csv()),
-            _write(stem + ".tex", table.latex())]
+    return [_write(out, stem + ".md", table.markdown()),
+            _write(out, stem + ".csv", table.csv()), _write(out, stem + ".tex", table.latex())]
 
 
 def _write_tables(results, dim: int, s: dict, t: Table, out: str) -> List[str]:
     """tables/: the summary (the main table `t`), details, runs and equal_evals of `dim`."""
     tables = os.path.join(out, "tables")
-    return _write_table(os.path.join(tables, f"summary_D{dim}"), t) + [
-        _write(os.path.join(tables, f"details_D{dim}.csv"), details_csv(results, dim, s)),
-        _write(os.path.join(tables, f"runs_D{dim}.csv"), runs_csv(results, dim)),
-        _write(os.path.join(tables, f"equal_evals_D{dim}.csv"), equal_evals_csv(results, dim, s))]
+    return _write_table(out, os.path.join(tables, f"summary_D{dim}"), t) + [
+        _write(out, os.path.join(tables, f"details_D{dim}.csv"), details_csv(results, dim, s)),
+        _write(out, os.path.join(tables, f"runs_D{dim}.csv"), runs_csv(results, dim)),
+        _write(out, os.path.join(tables, f"equal_evals_D{dim}.csv"),
+               equal_evals_csv(results, dim, s))]
 
 
 def _friedman_line(fr, fns, labels) -> str:
@@ -292,7 +363,7 @@ def _friedman_line(fr, fns, labels) -> str:
 
 def _mean_evaluations_line(results, dim: int, labels, fns) -> str:
     return "Mean evaluations per run: " + ", ".join(
-        f"{a} {np.mean([results.cell(a, f, dim)[1]['n_evals']['mean'] for f in fns]):.0f}"
+        f"{a} {np.mean([float(results.n_evals(a, f, dim).mean()) for f in fns]):.0f}"
         for a in labels) + "."
 
 
@@ -303,7 +374,7 @@ def _gamma_section(results, dim: int, s: dict, out: str,
     g = gamma_table(results, dim, results.reference)
     if g is None:
         return []
-    written["tables"] += _write_table(os.path.join(out, "tables", f"gamma_D{dim}"), g)
+    written["tables"] += _write_table(out, os.path.join(out, "tables", f"gamma_D{dim}"), g)
     return [f"### Ablation factor gamma (Eq. 21), D = {dim}", "",
             "gamma (f) = mean f(EDMO) / mean f(variant) with f the best fitness, as "
             "the paper (f > 0 on CEC suites), to set beside the paper's Table 4 only: "
@@ -321,7 +392,8 @@ def _figures_section(results, dim: int, labels, fns, fr, out: str,
     pdir = os.path.join(out, "plots")
 
     def save(fig, name: str) -> None:
-        written["plots"] += P.save(fig, os.path.join(pdir, name), figures.formats, figures.dpi)
+        written["plots"] += P.save(fig, os.path.join(pdir, name), figures.formats, figures.dpi,
+                                   root=out)
 
     save(P.friedman_bar(labels, fr.mean_ranks,
                         f"{results.suite.upper()} D = {dim}: Friedman mean rank"),

@@ -208,7 +208,8 @@ def details_csv(results, dim: int, summary: Optional[dict] = None) -> str:
             w.writerow([f, a] + [repr(x) for x in d] +
                        ([f"{sr.p_value:.4g}", sr.sign, f"{rs.p_value:.4g}", rs.sign]
                         if sr else ["", "", "", ""]) +
-                       [meta["n_evals"]["mean"], meta["compile_s"], meta["run_s"]])
+                       [float(results.n_evals(a, f, dim).mean()), meta["compile_s"],
+                        meta["run_s"]])
     return buf.getvalue()
 
 

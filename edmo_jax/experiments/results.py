@@ -12,8 +12,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-import problems as problems_pkg
-from edmo_jax.experiments.spec import Cell, frozen_options, spec_problems
+from edmo_jax.experiments.spec import Cell, frozen_options, spec_problem, spec_problems
 from edmo_jax.experiments.store import Store
 
 
@@ -55,9 +54,7 @@ class Results:
     def problem(self, function: int, dim: Optional[int] = None):
         """The problem of a cell, rebuilt from the spec (suite and problem options)."""
         dim = self.dim_of(function) if dim is None else dim
-        fixed = "problem_dims" in self.spec
-        return problems_pkg.make(self.suite, function, None if fixed else dim,
-                                 **dict(self.problem_options))
+        return spec_problem(self.spec, function, dim)
 
     def status(self, label: str, function: int, dim: int) -> Tuple[str, str]:
         key = (label, function, dim)

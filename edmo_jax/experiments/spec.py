@@ -11,7 +11,10 @@ depends on the master seed, the problem and the run index only, never on the
 algorithm, so all algorithms on a problem see the same keys (paired runs: for
 DMO-family algorithms that is the same initial population), and a run does not
 depend on how many runs or devices the sweep has. The key data of every run is
-saved with its results.
+saved with its results. The master seed is an int in [0, 2**32) (checked when a
+`Sweep` is made): `key(seed)` is built from it as a uint32, so the key data is
+the same whether x64 is on or off (a report process rebuilds the keys of a
+sweep that ran in float64, and compares them with the saved ones).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np
 import problems as problems_pkg
 from edmo_jax import algorithms as algorithms_mod
 from edmo_jax.core import configs as config_types
+from edmo_jax.experiments import schema
 
 FORMAT = 1
 
@@ -199,8 +203,13 @@ class Sweep:
         if self.functions is not None:
             object.__setattr__(self, "functions", _unique_ints("functions", self.functions))
         object.__setattr__(self, "problem_options", frozen_options(self.problem_options))
-        if not isinstance(self.runs, int) or self.runs < 1:
+        if not isinstance(self.runs, int) or isinstance(self.runs, bool) or self.runs < 1:
             raise ValueError(f"runs must be a positive int, got {self.runs!r}")
+        object.__setattr__(self, "seed", schema.seed(self.seed))
+        labels = [a.label for a in self.algorithms]
+        if self.reference is not None and self.reference not in labels:
+            raise ValueError(f"reference {self.reference!r} is not among the algorithms "
+                             f"{labels}")
 
     @property
     def fixed_dims(self) -> bool:
@@ -307,11 +316,44 @@ def problem_tag(suite: str, function: int, dim: int) -> int:
 def run_keys(seed: int, suite: str, function: int, dim: int, n: int,
              impl: Optional[str] = None) -> np.ndarray:
     """Key data `(n, 2)` uint32 of runs 0..n-1 on a problem (see the module docstring);
-    `impl`: the PRNG implementation (default: JAX's default)."""
+    `impl`: the PRNG implementation (default: JAX's default). `seed` in [0, 2**32),
+    given to `key` as a uint32: the same bits with x64 on or off."""
+    seed = np.uint32(schema.seed(seed))
     base = jax.random.fold_in(jax.random.key(seed, impl=impl),
                               problem_tag(suite, function, dim))
     keys = jax.vmap(lambda r: jax.random.fold_in(base, r))(jnp.arange(n, dtype=jnp.uint32))
     return np.asarray(jax.random.key_data(keys))
+
+
+def config_json(cfg) -> dict:
+    """The JSON of a config that a cell records (its scalar fields)."""
+    if dataclasses.is_dataclass(cfg):
+        return {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg)
+                if isinstance(getattr(cfg, f.name), (int, float, str, bool, type(None)))}
+    return {"repr": repr(cfg)}
+
+
+def spec_config(spec: dict, label: str, dim: int) -> Tuple[str, dict]:
+    """(the registry name, `config_json`) of the algorithm `label` of a saved spec
+    at `dim`: what a cell of that spec records."""
+    a = next(x for x in spec["algorithms"] if x["label"] == label)
+    algo = algorithms_mod.get(a["algorithm"])
+    b = spec["budget"]
+    cfg = algo.config(pop_size=b["pop_size"], max_iters=b["max_iters"],
+                      max_evals=Budget(**b).max_evals_at(dim), **a.get("options", {}))
+    return algo.name, config_json(cfg)
+
+
+def spec_problem(spec: dict, function: int, dim: int):
+    """The problem (function, dim) of a saved spec, with its problem options."""
+    fixed = not problems_pkg.dims(spec["suite"])
+    return problems_pkg.make(spec["suite"], function, None if fixed else dim,
+                             **dict(frozen_options(spec.get("problem_options", {}))))
+
+
+def spec_diff(a: dict, b: dict) -> List[str]:
+    """The keys in which two saved specs differ."""
+    return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
 
 
 def spec_problems(spec: dict) -> Tuple[tuple, tuple, Tuple[Tuple[int, int], ...]]:

@@ -1,7 +1,8 @@
 """The store: a results directory, written cell by cell, that verifies and resumes.
 
 Open formats, every file written to a temporary name and then renamed
-(`atomic_write`), so a killed sweep leaves only whole files:
+(`files.write`: never through a symbolic link, never outside the directory), so
+a killed sweep leaves only whole files:
 
     manifest.json              the sweep's spec, package versions, devices, and per
                                cell: seeds tag, evaluation counts, compile and wall
@@ -35,12 +36,13 @@ import json
 import os
 import re
 import sys
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from edmo_jax.experiments import claims, distributed, provenance
-from edmo_jax.experiments.spec import FORMAT, Cell, Sweep, run_keys
+from edmo_jax.experiments import claims, distributed, files, provenance, schema
+from edmo_jax.experiments.spec import (FORMAT, Cell, Sweep, problem_tag, run_keys, spec_config,
+                                       spec_problem)
 
 MANIFEST = "manifest.json"
 CELLS = "cells"
@@ -54,18 +56,9 @@ class SpecMismatch(ValueError):
     """The results directory was made by another sweep specification."""
 
 
-def atomic_write(path: str, write: Callable) -> None:
-    tmp = f"{path}.tmp-{os.getpid()}@{claims.HOST}"  # the host: a shared directory
-    with open(tmp, "wb") as fh:
-        write(fh)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
-def _write_json(path: str, obj) -> None:
-    atomic_write(path, lambda fh: fh.write(
-        (json.dumps(obj, indent=1, sort_keys=False, default=json_default) + "\n").encode()))
+def _write_json(path: str, obj, root: str) -> None:
+    files.write(path, json.dumps(obj, indent=1, sort_keys=False, default=json_default) + "\n",
+                root)
 
 
 def json_default(o):
@@ -84,7 +77,7 @@ def _diff(old: dict, new: dict) -> List[str]:
             for k in keys if old.get(k) != new.get(k)]
 
 
-def _read_json(path: str, what: str):
+def read_json(path: str, what: str):
     """A JSON file; a damaged one is a one-line ValueError naming it."""
     try:
         with open(path) as fh:
@@ -94,40 +87,53 @@ def _read_json(path: str, what: str):
                          "the file is damaged") from None
     except UnicodeDecodeError:
         raise ValueError(f"{path}: {what} is not a text file; the file is damaged") from None
+    except RecursionError:
+        raise ValueError(f"{path}: {what} nests too deep; the file is damaged") from None
 
 
-def _check_manifest(path: str, manifest) -> dict:
-    """The fields a report and a resume read, present and of the right kinds."""
-    def bad(what):
-        return ValueError(f"{path}: not an edmo manifest ({what}); restore it, or rerun "
-                          "the sweep into a new directory")
+def holds_cells(folder: str) -> bool:
+    """Whether `folder` holds a cell's json (a results directory, not the folder
+    of an archive alone)."""
+    cells = os.path.join(folder, CELLS)
+    return os.path.isdir(cells) and any(n.endswith(".json") for n in os.listdir(cells))
 
-    if not isinstance(manifest, dict):
-        raise bad("not a JSON object")
-    spec = manifest.get("spec")
-    if not isinstance(spec, dict):
-        raise bad("no 'spec' object")
-    kinds = {"suite": str, "functions": list, "dims": list, "algorithms": list, "runs": int,
-             "budget": dict, "seed": int}
-    for k, kind in kinds.items():
-        if not isinstance(spec.get(k), kind) or isinstance(spec.get(k), bool):
-            raise bad(f"spec.{k} is missing or not a {kind.__name__}")
-    for a in spec["algorithms"]:
-        if not (isinstance(a, dict) and isinstance(a.get("label"), str)
-                and isinstance(a.get("algorithm"), str)):
-            raise bad("spec.algorithms holds an entry without a label and an algorithm")
-    if not all(isinstance(x, int) for x in spec["functions"] + spec["dims"]):
-        raise bad("spec.functions and spec.dims must hold ints")
-    for k in ("pop_size", "max_iters", "max_evals", "evals_per_dim"):
-        if k not in spec["budget"]:
-            raise bad(f"spec.budget.{k} is missing")
-    if not isinstance(manifest.get("cells", {}), dict):
-        raise bad("'cells' is not an object")
-    if not isinstance(manifest.get("versions", {}), dict):
-        raise bad("'versions' is not an object")
-    manifest.setdefault("cells", {})
-    manifest.setdefault("versions", {})
-    return manifest
+
+def _same(got, want) -> bool:
+    """Equal JSON values, numbers by value (an optimum 0 is 0.0), bools apart."""
+    if isinstance(want, float) and not isinstance(got, bool) and isinstance(got, (int, float)):
+        return float(got) == want
+    return json.dumps(got, sort_keys=True, default=json_default) == \
+        json.dumps(want, sort_keys=True, default=json_default)  # 1, 1.0 and true apart
+
+
+def _short(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _array_shapes(arrays: Dict[str, np.ndarray], meta: dict, cell: Cell) -> Optional[str]:
+    """Why a cell's arrays do not have the shapes of its runs (None: they do):
+    numbers, one value per run, a position of the cell's dimension, curves of one
+    length (its json's `iterations`), one column per phase of its json."""
+    for name in ARRAYS + ("key_data",):
+        if np.asarray(arrays[name]).dtype.kind not in "biuf":
+            return f"{name} is not numeric ({arrays[name].dtype})"
+    for name in ("best_fitness", "n_evals", "initial_best", "n_nonfinite"):
+        if np.ndim(arrays[name]) != 1:
+            return f"{name} has shape {np.shape(arrays[name])}, not one value per run"
+    for name in ("best_position", "curve", "evals", "evals_by_phase", "key_data"):
+        if np.ndim(arrays[name]) != 2:
+            return f"{name} has shape {np.shape(arrays[name])}, not one row per run"
+    if np.shape(arrays["best_position"])[1] != cell.dim:
+        return f"best_position has {np.shape(arrays['best_position'])[1]} columns, not D = {cell.dim}"
+    t = np.shape(arrays["curve"])[1]
+    if np.shape(arrays["evals"])[1] != t or meta.get("iterations", t) != t:
+        return (f"curve, evals and the json's iterations disagree ({t}, "
+                f"{np.shape(arrays['evals'])[1]}, {meta.get('iterations')})")
+    phases = meta.get("phases")
+    if phases is not None and np.shape(arrays["evals_by_phase"])[1] != len(phases):
+        return f"evals_by_phase has {np.shape(arrays['evals_by_phase'])[1]} columns for {len(phases)} phases"
+    return None
 
 
 def _sha256(data: bytes) -> str:
@@ -148,6 +154,7 @@ class Store:
         self.root = root
         self.manifest = manifest
         self._keys: Dict[Tuple[str, int, int], np.ndarray] = {}
+        self._rebuilt: Dict[tuple, dict] = {}  # `expected`: configs and problems
         self.shared = shared  # other workers write into this directory (save_manifest)
         self._synced = dict(manifest["cells"])  # the entries as last read or written
         self.merged_before: Optional[set] = None  # shared: cells listed before the last save
@@ -168,7 +175,7 @@ class Store:
             if os.path.exists(root) and os.path.isdir(root) and os.listdir(root) and \
                     not os.path.isdir(os.path.join(root, CELLS)):
                 cls.open(root, sweep, write)  # refuses a foreign directory, as below
-            os.makedirs(os.path.join(root, CELLS), exist_ok=True)  # before .lock: not foreign
+            files.directory(root, os.path.join(root, CELLS))  # before .lock: not foreign
             with claims.lock(root):
                 store = cls.open(root, sweep, write)
             store.shared = True
@@ -176,9 +183,13 @@ class Store:
         if os.path.exists(root) and not os.path.isdir(root):
             raise ValueError(f"{root} is a file, not a results directory; give a directory "
                              "path (a new one, or one holding this sweep)")
+        if os.path.islink(os.path.join(root, CELLS)):
+            raise ValueError(f"{os.path.join(root, CELLS)} is a symbolic link; a results "
+                             "directory keeps its cells in itself (replace the link by the "
+                             "folder)")
         path = os.path.join(root, MANIFEST)
         if os.path.exists(path):
-            manifest = _check_manifest(path, _read_json(path, "the manifest"))
+            manifest = schema.manifest(path, read_json(path, "the manifest"))
             if sweep is not None:
                 diff = _diff(manifest["spec"], sweep.spec())
                 if diff:
@@ -207,7 +218,7 @@ class Store:
         }
         store = cls(root, manifest)
         if write and distributed.is_main():
-            os.makedirs(os.path.join(root, CELLS), exist_ok=True)
+            files.directory(root, os.path.join(root, CELLS))
             store.save_manifest()
         return store
 
@@ -218,25 +229,25 @@ class Store:
         the merged manifest (`merged_before`: the cells listed before the merge)."""
         path = os.path.join(self.root, MANIFEST)
         if not self.shared:
-            _write_json(path, self.manifest)
+            _write_json(path, self.manifest, self.root)
             return
         mine = self.manifest["cells"]
         put = {k: v for k, v in mine.items() if self._synced.get(k) is not v}
         drop = [k for k in self._synced if k not in mine]
         with claims.lock(self.root):
-            on_disk = _check_manifest(path, _read_json(path, "the manifest"))
+            on_disk = schema.manifest(path, read_json(path, "the manifest"))
             self.merged_before = set(on_disk["cells"])
             on_disk["cells"].update(put)
             for k in drop:
                 on_disk["cells"].pop(k, None)
-            _write_json(path, on_disk)
+            _write_json(path, on_disk, self.root)
         self.manifest = on_disk
         self._synced = dict(on_disk["cells"])
 
     def refresh(self) -> None:
         """Read the manifest again (a shared store: other workers' entries)."""
         path = os.path.join(self.root, MANIFEST)
-        self.manifest = _check_manifest(path, _read_json(path, "the manifest"))
+        self.manifest = schema.manifest(path, read_json(path, "the manifest"))
         self._synced = dict(self.manifest["cells"])
 
     def cell_path(self, cell: Cell, ext: str) -> str:
@@ -250,20 +261,57 @@ class Store:
                                      impl=self.spec.get("prng_impl"))
         return self._keys[k]
 
+    def expected(self, cell: Cell) -> dict:
+        """What a cell of this spec records in its json: its identity, runs and seed
+        tag, and, where this code can rebuild them from the spec, the algorithm's
+        registry name and config, and the problem's name and optimum."""
+        out = {"cell": cell.id, "label": cell.label, "suite": cell.suite,
+               "function": cell.function, "dim": cell.dim, "runs": self.spec["runs"],
+               "seed_tag": problem_tag(cell.suite, cell.function, cell.dim)}
+        for key, build in (((cell.label, cell.dim), self._config),
+                           ((cell.function, cell.dim), self._problem)):
+            if key not in self._rebuilt:
+                try:
+                    self._rebuilt[key] = build(*key)
+                except Exception:  # noqa: BLE001  (a spec this code cannot rebuild:
+                    self._rebuilt[key] = {}  # an unknown suite, algorithm or option)
+            out.update(self._rebuilt[key])
+        return out
+
+    def _config(self, label: str, dim: int) -> dict:
+        name, config = spec_config(self.spec, label, dim)
+        return {"algorithm": name, "config": config}
+
+    def _problem(self, function: int, dim: int) -> dict:
+        p = spec_problem(self.spec, function, dim)
+        return {"problem": p.name, "optimum": None if p.optimum is None else float(p.optimum)}
+
     def status(self, cell: Cell) -> Tuple[str, str]:
         """`("done", "")`, `("missing", "")` (never finished: no json) or
-        `("damaged", why)`."""
+        `("damaged", why)`: its json does not fit the schema (`schema.CELL`), or
+        records another cell, algorithm, config, run count, seed tag or problem than
+        the spec gives it (`expected`; a cell of another sweep), or its npz is not
+        the file the json and the manifest record, cannot be read, lacks an array
+        or has one of another shape, holds other run keys than the cell's, or
+        other evaluation counts than its json."""
         jpath, npath = self.cell_path(cell, "json"), self.cell_path(cell, "npz")
-        if not os.path.exists(jpath):
+        if not os.path.lexists(jpath):
             return "missing", ""
         try:
-            meta = _read_json(jpath, "the cell's metadata")
+            meta = read_json(jpath, "the cell's metadata")
             data = open(npath, "rb").read()
         except (ValueError, OSError) as e:
             return "damaged", str(e)
         if not isinstance(meta, dict) or meta.get("cell") != cell.id:
             other = meta.get("cell") if isinstance(meta, dict) else None
             return "damaged", f"{jpath} is the metadata of another cell ({other!r})"
+        bad = schema.cell(jpath, meta)
+        if bad:
+            return "damaged", bad
+        for key, want in self.expected(cell).items():
+            if key in meta and not _same(meta[key], want):
+                return "damaged", (f"{jpath} records {key} {_short(meta[key])}, this sweep's "
+                                   f"is {_short(want)} (a cell of another sweep?)")
         if "sha256" in meta and _sha256(data) != meta["sha256"]:
             return "damaged", (f"{npath} does not match the checksum in its json "
                                "(truncated or replaced)")
@@ -280,8 +328,18 @@ class Store:
         for name in ARRAYS + ("key_data",):
             if name not in arrays or np.shape(arrays[name])[:1] != (runs,):
                 return "damaged", f"{npath} lacks {name} with one row per run ({runs})"
+        why = _array_shapes(arrays, meta, cell)
+        if why:
+            return "damaged", f"{npath}: {why}"
         if not np.array_equal(arrays["key_data"], self.expected_keys(cell)):
             return "damaged", f"{npath} holds the runs of another cell (its run keys differ)"
+        n = np.asarray(arrays["n_evals"])
+        recorded = meta.get("n_evals", {})
+        actual = {"min": int(n.min()), "max": int(n.max()), "mean": float(n.mean())}
+        for k in recorded:
+            if not _same(recorded[k], actual[k]):
+                return "damaged", (f"{jpath} records n_evals.{k} {recorded[k]!r}, its npz "
+                                   f"{actual[k]!r}")
         return "done", ""
 
     def is_done(self, cell: Cell) -> bool:
@@ -290,13 +348,12 @@ class Store:
     def set_aside(self, cell: Cell) -> str:
         """Move a damaged cell's files to cells/damaged/ (never deleted); returns
         that directory. The manifest forgets the cell."""
-        target = os.path.join(self.root, CELLS, DAMAGED)
-        os.makedirs(target, exist_ok=True)
+        target = files.directory(self.root, os.path.join(self.root, CELLS, DAMAGED))
         for ext in ("npz", "json"):
             src = self.cell_path(cell, ext)
-            if os.path.exists(src):
+            if os.path.lexists(src):  # a link is moved, never followed
                 dst, n = os.path.join(target, f"{cell.id}.{ext}"), 0
-                while os.path.exists(dst):
+                while os.path.lexists(dst):
                     n += 1
                     dst = os.path.join(target, f"{cell.id}.{ext}.{n}")
                 with contextlib.suppress(FileNotFoundError):  # another worker moved it
@@ -345,13 +402,13 @@ class Store:
         data = buf.getvalue()
         meta = {**meta, "sha256": _sha256(data),
                 "keys_sha256": _sha256(np.ascontiguousarray(arrays["key_data"]).tobytes())}
-        atomic_write(self.cell_path(cell, "npz"), lambda fh: fh.write(data))
-        _write_json(self.cell_path(cell, "json"), meta)  # last: marks the cell done
+        files.write(self.cell_path(cell, "npz"), data, self.root)
+        _write_json(self.cell_path(cell, "json"), meta, self.root)  # last: marks the cell done
         self.manifest["cells"][cell.id] = meta
         self.save_manifest()
 
     def read_cell(self, cell: Cell) -> Tuple[Dict[str, np.ndarray], dict]:
         with np.load(self.cell_path(cell, "npz")) as z:
             arrays = {k: z[k] for k in z.files}
-        meta = _read_json(self.cell_path(cell, "json"), "the cell's metadata")
+        meta = read_json(self.cell_path(cell, "json"), "the cell's metadata")
         return arrays, meta

@@ -53,7 +53,7 @@ import jax
 import numpy as np
 
 from edmo_jax import algorithms as registry
-from edmo_jax.experiments import archive, protocols, stats
+from edmo_jax.experiments import archive, files, protocols, stats
 from edmo_jax.experiments import sweep as ex
 from problems import constraints as _ch
 from problems import engineering as _eng
@@ -383,10 +383,8 @@ def write_report(arc: archive.Archive, out: str) -> List[str]:
     arc = archive.keep(arc, out)
     data = study(arc)
     paths = [os.path.join(out, "engineering.md"), os.path.join(out, "engineering.json")]
-    with open(paths[0], "w") as fh:
-        fh.write(markdown(data, command=arc.extra.get("command")) + "\n")
-    with open(paths[1], "w") as fh:
-        json.dump(to_json(data), fh, indent=1, default=float)
+    files.write(paths[0], markdown(data, command=arc.extra.get("command")) + "\n", out)
+    files.write(paths[1], json.dumps(to_json(data), indent=1, default=float), out)
     return paths
 
 

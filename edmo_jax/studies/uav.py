@@ -50,7 +50,7 @@ import jax
 import numpy as np
 
 import problems.uav as _uav
-from edmo_jax.experiments import archive, stats
+from edmo_jax.experiments import archive, files, stats
 from edmo_jax.experiments import sweep as ex
 from edmo_jax.studies.engineering import default_algorithms
 
@@ -369,13 +369,10 @@ def write_report(arc: archive.Archive, out: str, plots: bool = True) -> List[str
         if arc.extra.get("plots", False):
             figs[sc] = (figures(data, out) if plots else
                         [f"uav_{sc}_{name}.png" for name in FIGURES])
-        paths.append(os.path.join(out, f"uav_{sc}.json"))
-        with open(paths[-1], "w") as fh:
-            json.dump(to_json(data), fh, indent=1, default=float)
-    paths.insert(0, os.path.join(out, "uav.md"))
-    with open(paths[0], "w") as fh:
-        fh.write(markdown(all_studies, command=arc.extra.get("command"),
-                          figures_by_scenario=figs) + "\n")
+        paths.append(files.write(os.path.join(out, f"uav_{sc}.json"),
+                                 json.dumps(to_json(data), indent=1, default=float), out))
+    paths.insert(0, files.write(os.path.join(out, "uav.md"), markdown(
+        all_studies, command=arc.extra.get("command"), figures_by_scenario=figs) + "\n", out))
     return paths
 
 

@@ -31,7 +31,7 @@ def ask_tell_run(opt, key, fn):
     """The caller's loop: the NumPy function on the rows that count; the Result."""
     state = opt.init(key)
     while not opt.done(state):
-        x, counted = opt.ask(state)
+        (x, counted), state = opt.ask(state)
         x, counted = np.asarray(x), np.asarray(counted)
         f = np.full(len(x), np.nan)
         f[counted] = fn(x[counted])

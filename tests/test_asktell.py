@@ -35,7 +35,7 @@ def _drive(opt, key, objective, limit=None):
     """The caller's loop: evaluate the counted rows only; returns (state, rows sent)."""
     state, sent = opt.init(key), 0
     while not opt.done(state) and (limit is None or sent < limit):
-        x, counted = opt.ask(state)
+        (x, counted), state = opt.ask(state)
         x, counted = np.asarray(x), np.asarray(counted)
         f = np.full(len(x), np.nan)
         if counted.any():
@@ -101,7 +101,9 @@ def test_an_evaluation_budget_stops_ask_tell_where_it_stops_run(name):
 def test_each_bad_tell_is_one_line():
     opt = _ask_tell("DMO")
     state = opt.init(jax.random.key(0))
-    x, _ = opt.ask(state)
+    with pytest.raises(ValueError, match="tell before ask"):
+        opt.tell(state, np.zeros((1, D)), np.zeros(1))
+    (x, _), state = opt.ask(state)
     f = _numpy_sphere(x)
     cases = {
         "one value per point": (x, f[:-1]),
@@ -115,8 +117,11 @@ def test_each_bad_tell_is_one_line():
             opt.tell(state, points, values)
         assert "\n" not in str(err.value)
     told = opt.tell(state, x, f)
-    with pytest.raises(ValueError, match="other than those of the last ask"):
+    with pytest.raises(ValueError, match="tell before ask"):
         opt.tell(told, x, f)  # the same tell again: out of order
+    (x2, _), asked = opt.ask(told)
+    with pytest.raises(ValueError, match="other than those of the last ask"):
+        opt.tell(asked, x, f)  # the points of an earlier ask
     with pytest.raises(ValueError, match="not done"):
         opt.result(told)
 
@@ -125,7 +130,7 @@ def test_what_ask_tell_cannot_drive_is_refused_in_one_line():
     gd = algorithms.get("GD-Adam")
     opt = gd.ask_tell(SPHERE, gd.config(pop_size=4, max_iters=2))
     state = opt.init(jax.random.key(0))
-    x, _ = opt.ask(state)  # init's population is a plain batch
+    (x, _), state = opt.ask(state)  # init's population is a plain batch
     state = opt.tell(state, x, _numpy_sphere(x))
     with pytest.raises(ValueError, match="differentiates the objective"):
         opt.ask(state)
@@ -140,8 +145,9 @@ def test_ask_and_tell_jit_as_the_caller_writes_them():
     ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
     state = plain = opt.init(jax.random.key(1))
     while not opt.done(state):
-        x, _ = ask(state)
-        np.testing.assert_array_equal(x, opt.ask(plain).points)
+        (x, _), state = ask(state)
+        (x_plain, _), plain = opt.ask(plain)
+        np.testing.assert_array_equal(x, x_plain)
         f = jnp.asarray(_numpy_sphere(x))
         state, plain = tell(state, x, f), opt.tell(plain, x, f)
     np.testing.assert_array_equal(opt.result(state).curve, opt.result(plain).curve)

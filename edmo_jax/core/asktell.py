@@ -3,7 +3,7 @@
     opt = asktell.AskTell(edmo, problem, config)  # or algorithms.get("EDMO").ask_tell(...)
     state = opt.init(jax.random.key(0))               # population=x0: a warm start
     while not opt.done(state):
-        x, counted = opt.ask(state)      # (B, D) points; (B,) the rows that count
+        (x, counted), state = opt.ask(state)  # (B, D) points; (B,) the rows that count
         f = np.full(len(x), np.nan)
         f[counted] = my_objective(np.asarray(x)[counted])
         state = opt.tell(state, x, f)
@@ -39,8 +39,8 @@ points, equal to rounding.
 `ask` and `tell` are pure and compiled per site (the site reached is static);
 they also trace inline in the caller's `jax.jit`. `init`, `done` and `result`
 run on the host. On host values `tell` refuses,
-with one-line ValueErrors, values of the wrong shape or type, points other
-than those asked (an out-of-order or stale tell), and non-finite points;
+with one-line ValueErrors, a tell with no ask awaiting (out of order), values
+of the wrong shape or type, points other than those asked, and non-finite points;
 values that are not finite in counted rows are the worst fitness, as in `run`.
 
 Not supported, with a one-line ValueError when asked: algorithms that
@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import functools
 from types import ModuleType
-from typing import NamedTuple, Optional
+from typing import NamedTuple, Optional, Tuple
 
 import jax
 import jax.numpy as jnp
@@ -131,16 +131,19 @@ class _StandIn:
 @jax.tree_util.register_pytree_node_class
 class State:
     """An ask/tell run: the algorithm's state (None until `init`'s sites are told),
-    the values told in the current `init` or `step`, the run's keys and its curve.
-    `stage` and the number of values told are static (each site traces once)."""
+    the values told in the current `init` or `step`, the `Ask` awaiting its values
+    (None before `ask`), the run's keys and its curve. `stage`, the number of
+    values told and whether an ask awaits are static (each site traces once)."""
 
-    def __init__(self, inner, told, k_init, keys, population, curve, evals, stage: str):
+    def __init__(self, inner, told, k_init, keys, population, curve, evals, asked,
+                 stage: str):
         self.inner, self.told, self.k_init, self.keys = inner, tuple(told), k_init, keys
-        self.population, self.curve, self.evals, self.stage = population, curve, evals, stage
+        self.population, self.curve, self.evals = population, curve, evals
+        self.asked, self.stage = asked, stage
 
     def tree_flatten(self):
         return ((self.inner, self.told, self.k_init, self.keys, self.population,
-                 self.curve, self.evals), self.stage)
+                 self.curve, self.evals, self.asked), self.stage)
 
     @classmethod
     def tree_unflatten(cls, stage, children):
@@ -149,7 +152,7 @@ class State:
     def _replace(self, **changes) -> "State":
         fields = dict(inner=self.inner, told=self.told, k_init=self.k_init, keys=self.keys,
                       population=self.population, curve=self.curve, evals=self.evals,
-                      stage=self.stage)
+                      asked=self.asked, stage=self.stage)
         return State(**{**fields, **changes})
 
 
@@ -208,7 +211,7 @@ class AskTell:
         k_init, keys = loop.run_keys(key, self.n_iters)
         dtype = self.problem.lower.dtype
         return State(None, (), k_init, keys, population, jnp.zeros((self.n_iters,), dtype),
-                     jnp.zeros((self.n_iters,), loop.count_dtype()), INIT)
+                     jnp.zeros((self.n_iters,), loop.count_dtype()), None, INIT)
 
     def done(self, state: State) -> bool:
         """Every iteration made, or the evaluation budget spent (on the host)."""
@@ -219,16 +222,21 @@ class AskTell:
             return True
         return self.config.max_evals is not None and int(tracker.total) >= self.config.max_evals
 
-    def ask(self, state: State) -> Ask:
-        """The points of the next evaluation site and the rows of them that count."""
-        return (self._ask_impl if _outer(state) else self._ask)(state)
+    def ask(self, state: State) -> Tuple[Ask, State]:
+        """The points of the next evaluation site and the rows of them that count,
+        and the state that awaits their values."""
+        # inside the caller's jit the methods trace inline (compiler options, if
+        # any, are the caller's to give)
+        asked = (self._ask_impl if _outer(state) else self._ask)(state)
+        return asked, state._replace(asked=asked)
 
     def tell(self, state: State, x: jax.Array, f: jax.Array) -> State:
         """The values `f (B,)` of the points `x (B, D)` of the last ask."""
-        # inside the caller's jit the methods trace inline (compiler options, if
-        # any, are the caller's to give)
-        tell = self._tell_impl if _outer(state) else self._tell
-        return tell(state, self._check_tell(self.ask(state), x, f))
+        if state.asked is None:
+            raise ValueError("tell before ask: ask for the points first, then tell their "
+                             "values")
+        f = self._check_tell(state.asked, x, f)
+        return (self._tell_impl if _outer(state) else self._tell)(state, f)
 
     def _ask_impl(self, state: State) -> Ask:
         status, out = self._replay(state, state.told)
@@ -237,11 +245,10 @@ class AskTell:
         return out
 
     def _tell_impl(self, state: State, f: jax.Array) -> State:
-        told = state.told + (f,)
-        if len(told) < self._n_sites(state):
-            return state._replace(told=told)
-        status, inner = self._replay(state, told)
-        return self._advance(state, inner)
+        state = state._replace(told=state.told + (f,), asked=None)
+        if len(state.told) < self._n_sites(state):
+            return state
+        return self._advance(state, self._replay(state, state.told)[1])
 
     def _n_sites(self, state: State) -> int:
         """The evaluation sites of the current stage, counted once by tracing it
@@ -286,8 +293,8 @@ class AskTell:
             if not np.all(np.isfinite(xs)):
                 raise ValueError("tell got non-finite points: tell the points of the last ask")
             if not np.array_equal(xs, want):
-                raise ValueError("tell got points other than those of the last ask (an "
-                                 "out-of-order or repeated tell); ask again and tell its points")
+                raise ValueError("tell got points other than those of the last ask; tell "
+                                 "the points the state's ask gave")
         return jnp.asarray(f, asked.points.dtype)
 
     def result(self, state: State) -> loop.Result:
@@ -295,6 +302,7 @@ class AskTell:
         left of the run is made here (it evaluates nothing: no row counts)."""
         if state.inner is None:
             raise ValueError("no result before the initial population's values are told")
+        state = state._replace(asked=None)
         while int(state.inner.tracker.iteration) < self.n_iters:
             if not self.done(state):
                 left = self.n_iters - int(state.inner.tracker.iteration)

@@ -8,7 +8,7 @@ import pytest
 import fast_compile
 import problems
 from edmo_jax import edmo
-from edmo_jax.core import loop
+from edmo_jax.core import accounting, loop
 
 
 @pytest.mark.parametrize("dtype, bound", [(np.float64, 1e308), (np.float32, 3e38)])
@@ -38,3 +38,14 @@ def test_a_budget_the_counters_cannot_hold_is_refused(monkeypatch):
         edmo.run(jax.random.key(0), problem, config)
     with pytest.raises(ValueError, match="max_evals must be at most"):
         edmo.Config(pop_size=10, max_evals=2**40)
+
+
+def test_int64_counters_leave_the_schedules_as_they_were():
+    """The schedules read `t / T` (an int32 iteration counter) and `evals / max_evals`
+    in float32, as when every counter was int32: int64 counters change no result."""
+    used = np.array([1, 7, 12345, 2 ** 24 + 1, 2 ** 31 - 1])
+    fraction = accounting.used_fraction(jnp.asarray(used, jnp.int64), 300000)
+    assert fraction.dtype == jnp.float32
+    np.testing.assert_array_equal(fraction, jnp.asarray(used, jnp.int32) / 300000)
+    with pytest.raises(ValueError, match=r"max_iters must be an int in \[1, 2\*\*31\)"):
+        edmo.Config(max_iters=2 ** 31)

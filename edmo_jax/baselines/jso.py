@@ -141,7 +141,7 @@ def _row_progress(tracker, config, n):
     """nfe / MAX as each of the n trial vectors (in row order) is evaluated."""
     if config.max_evals is None:
         return jnp.full((n,), accounting.progress(tracker, config))
-    return (tracker.total + jnp.arange(n)) / config.max_evals
+    return accounting.used_fraction(tracker.total + jnp.arange(n), config.max_evals)
 
 
 def sample_parameters(key, memory_f, memory_cr, prog):

@@ -57,7 +57,9 @@ def new_tracker(n_phases: int, dim: int, dtype) -> Tracker:
         best_fitness=jnp.asarray(jnp.inf, dtype),
         best_position=jnp.zeros((dim,), dtype),
         n_nonfinite=jnp.zeros((), count_dtype()),
-        iteration=jnp.zeros((), count_dtype()),
+        # int32 whatever the flag: `t / T` (accounting.progress and the schedules)
+        # is then float32-rounded as it always was, and max_iters < 2^31 is checked
+        iteration=jnp.zeros((), jnp.int32),
         initial_best=jnp.asarray(jnp.inf, dtype),
     )
 
@@ -170,4 +172,11 @@ def progress(tracker: Tracker, config) -> jax.Array:
     """
     if config.max_evals is None:
         return tracker.iteration / config.max_iters
-    return jnp.minimum(tracker.total / config.max_evals, 1.0)
+    return jnp.minimum(used_fraction(tracker.total, config.max_evals), 1.0)
+
+
+def used_fraction(used: jax.Array, budget: int) -> jax.Array:
+    """`used / budget` for evaluation counts, in float32 as the schedules have always
+    read it (counts were int32, whose quotient JAX computes in float32), whatever
+    the counters' dtype: int64 counters change no result."""
+    return jnp.asarray(used).astype(jnp.float32) / budget

@@ -52,9 +52,9 @@ def validate_budget(config) -> None:
     """Host-side checks common to every algorithm's config."""
     if not isinstance(config.pop_size, int) or config.pop_size < 1:
         raise ValueError(f"pop_size must be a positive int, got {config.pop_size!r}")
-    if not isinstance(config.max_iters, int) or config.max_iters < 1:
+    if not isinstance(config.max_iters, int) or not 1 <= config.max_iters < 2 ** 31:
         raise ValueError(
-            f"max_iters must be a positive int, got {config.max_iters!r}; "
+            f"max_iters must be an int in [1, 2**31), got {config.max_iters!r}; "
             "it is the number of iterations (set max_evals for an evaluation budget)")
     if config.max_evals is not None and (
             not isinstance(config.max_evals, int) or config.max_evals < config.pop_size):

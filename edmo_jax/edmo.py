@@ -9,7 +9,9 @@
 
 EDMO is DMO plus three switches: `olobl` (Section 4.1), `dqtos` (4.2) and `bdfss`
 (4.3). With all three off this is DMO; the ablation variants are presets
-(`edmo.preset("LDMO", ...)`). One iteration, in the order of Section 4.4:
+(`edmo.preset("LDMO", ...)`), with the defaults' readings. `Config()` is EDMO as
+printed; `preset("EDMO-guided")` repairs the readings under which a strategy does
+not do what Section 4 says. One iteration, in the order of Section 4.4:
 
 1. foraging led by the alpha female (Eq. 2-3), n trials;
 2. scouts (Eq. 3-4), n trials, with the sleeping mounds `sm`;
@@ -44,9 +46,12 @@ PHOTOTAXIS_PHI = bdfss.PHI_READINGS
 
 @dataclasses.dataclass(frozen=True)
 class Config:
-    """Settings of a DMO/EDMO run. Defaults: EDMO as in the paper (N=50, T=500),
-    with the readings chosen by the rule of docs/algorithm.md ("How defaults are
-    chosen"); preset "EDMO-v0.1" selects the readings used before that.
+    """Settings of a DMO/EDMO run. Defaults: EDMO as printed (N=50, T=500): where
+    the paper prints a formula, that formula; where it prints none (Eq. 20's
+    `Delta X` terms, the garbled Eq. 6), the choice of docs/algorithm.md ("How
+    defaults are chosen"). Preset "EDMO-guided" takes the repairs that make each
+    strategy do what Section 4 says (`GUIDED`); "EDMO-v0.1" the readings used
+    before the readings study (`V0_1`).
 
     Static (shape-determining) fields are pytree metadata; the float
     hyper-parameters are leaves, so a sweep over them can be vmapped.
@@ -67,19 +72,19 @@ class Config:
         and `max(f_new, f)` without absolute values in Eq. 4).
       The readings of Sections 3-4 (docs/algorithm.md, "Readings" and "How
       defaults are chosen"):
-      phototaxis_phi: Eq. 20's factor: "symmetric" (U(-1, 1) per dimension, Eq. 3's
-        phi), "positive" (U(0, 1) per dimension) or "mound" (Eq. 5's mean
-        sleeping mound, the glyph Eq. 20 prints).
+      phototaxis_phi: Eq. 20's factor: "mound" (default: Eq. 5's mean sleeping
+        mound, the glyph Eq. 20 prints), "symmetric" (U(-1, 1) per dimension,
+        Eq. 3's phi) or "positive" (U(0, 1) per dimension).
       gradient_term, alpha_term: Eq. 20's `xi dI/dx` and `xi alpha_i`: "literal"
-        (as printed: the raw gradient of Eq. 19, the bare number alpha_i) or
-        "scaled" (the gradient's unit max-norm direction, and alpha_i, times
-        light_step (ub - lb)).
+        (default, as printed: the raw gradient of Eq. 19, the bare number alpha_i)
+        or "scaled" (the gradient's unit max-norm direction, and alpha_i, times
+        light_step (ub - lb)). EDMO-guided: gradient_term="scaled".
       olobl_init: with olobl, OLOBL also on every member of the initial population
-        (Sections 4.4 (b), 4.5 (1)); M evaluations each, counted in "olobl".
-      tunnel_energy: Eq. 15's energy: "fitness" (E_k = mean f, as printed) or
-        "potential" (mean V, in V's units).
-      direction: Eq. 6's M: "signed" (sum sm_i x_i / sum |sm_i|) or "convex"
-        (sum |sm_i| x_i / sum |sm_i|, inside the population). Also DMO's.
+        (default, Sections 4.4 (b), 4.5 (1)); M evaluations each, counted in "olobl".
+      tunnel_energy: Eq. 15's energy: "fitness" (default, E_k = mean f, as
+        printed) or "potential" (mean V, in V's units; EDMO-guided).
+      direction: Eq. 6's M: "signed" (default, sum sm_i x_i / sum |sm_i|) or
+        "convex" (sum |sm_i| x_i / sum |sm_i|, inside the population). Also DMO's.
       peep: Eq. 3's step scale, phi = peep/2 * U(-1, 1) (paper: 2).
       v0, gamma, tau_fraction: DQTOS barrier height, tunnelling coefficient and
         tau / T_max (0.5, 0.1, 0.1).
@@ -101,10 +106,10 @@ class Config:
     boundary: str = "clip"
     matlab_defects: bool = False
     phototaxis_phi: str = "mound"
-    gradient_term: str = "scaled"
+    gradient_term: str = "literal"
     alpha_term: str = "literal"
     olobl_init: bool = True
-    tunnel_energy: str = "potential"
+    tunnel_energy: str = "fitness"
     direction: str = "signed"
     peep: float = 2.0
     v0: float = 0.5
@@ -178,8 +183,21 @@ V0_1 = dict(olobl=True, dqtos=True, bdfss=True, babysitters=3, exchange_factor=0
             tau_fraction=0.1, i_max=1.0, alpha_min=0.1, alpha_max=0.9, fd_step=0.01,
             light_step=0.1)
 
+# EDMO-guided: every non-budget field of the defaults (EDMO as printed) but the
+# repairs that make a strategy do what Section 4 says, each passing its mechanism
+# test of tests/test_readings.py (docs/algorithm.md, "How defaults are chosen"):
+# gradient_term="scaled" (BDFSS guides whole runs, rule 2 (c); adds light_step = 0.1)
+# and tunnel_energy="potential" (DQTOS has both regimes of Section 4.2; no constant).
+GUIDED = dict(olobl=True, dqtos=True, bdfss=True, babysitters=3, exchange_factor=0.6,
+              gradient="fd", boundary="clip", matlab_defects=False, phototaxis_phi="mound",
+              gradient_term="scaled", alpha_term="literal", olobl_init=True,
+              tunnel_energy="potential", direction="signed", peep=2.0, v0=0.5, gamma=0.1,
+              tau_fraction=0.1, i_max=1.0, alpha_min=0.1, alpha_max=0.9, fd_step=0.01,
+              light_step=0.1)
+
 PRESETS = {
     "EDMO": dict(olobl=True, dqtos=True, bdfss=True),
+    "EDMO-guided": GUIDED,
     "EDMO-v0.1": V0_1,
     "DMO": dict(olobl=False, dqtos=False, bdfss=False),
     "DMO-MATLAB": dict(olobl=False, dqtos=False, bdfss=False, matlab_defects=True),
@@ -193,9 +211,11 @@ PRESETS = {
 
 
 def preset(name: str, **overrides) -> Config:
-    """A named variant: EDMO, EDMO-v0.1 (every reading as first chosen), DMO,
+    """A named variant: EDMO (as printed), EDMO-guided (the repaired readings),
+    EDMO-v0.1 (every reading as first chosen), DMO,
     DMO-MATLAB, the single-strategy ablations LDMO (OLOBL), DDMO (DQTOS), BDMO
-    (BDFSS) and the pairs LDDMO, LBDMO, DBDMO."""
+    (BDFSS) and the pairs LDDMO, LBDMO, DBDMO (these with the defaults' readings,
+    as printed)."""
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; valid: {list(PRESETS)}")
     return Config(**{**PRESETS[name], **overrides})

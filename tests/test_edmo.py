@@ -191,9 +191,11 @@ def test_bad_problem_raises_before_tracing():
 
 
 def test_config_leaves_vmap_over_a_hyperparameter():
-    """gamma (a leaf) vmapped: every lane is the run with that gamma, and gamma matters."""
+    """gamma (a leaf) vmapped: every lane is the run with that gamma, and gamma matters
+    (under EDMO-guided's E = mean V; with the printed E_k = mean f every member of
+    this positive objective jumps whatever gamma is)."""
     p = sphere(4)
-    base = edmo.Config(pop_size=8, max_iters=5)
+    base = edmo.preset("EDMO-guided", pop_size=8, max_iters=5)
     gammas = [0.01, 1.0, 100.0]
     configs = jax.vmap(lambda g: base.replace(gamma=g))(jnp.array(gammas))
     key = jax.random.key(0)

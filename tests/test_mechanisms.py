@@ -39,12 +39,12 @@ def _quadratic_problem(reverse):
 
 
 def test_true_light_gradient_beats_a_reversed_one():
-    """BDFSS (Eq. 19-20) with the default readings on a smooth ill-conditioned
-    quadratic, BDMO, 12 paired seeds, 60 iterations: moving along the true light
-    gradient ends far below moving against it. Under the readings that do not guide
-    (phi ~ U(-1, 1), or the literal gradient term) the sign is nearly irrelevant:
-    tests/test_readings.py, rule 2 (c)."""
-    cfg = edmo.preset("BDMO", pop_size=12, max_iters=60)
+    """BDFSS (Eq. 19-20) with EDMO-guided's gradient term (`"scaled"`) on a smooth
+    ill-conditioned quadratic, BDMO, 12 paired seeds, 60 iterations: moving along the
+    true light gradient ends far below moving against it. Under the readings that do
+    not guide (phi ~ U(-1, 1), or the literal gradient term as printed) the sign is
+    nearly irrelevant: tests/test_readings.py, rule 2 (c)."""
+    cfg = edmo.preset("BDMO", pop_size=12, max_iters=60, gradient_term="scaled")
     runs = jax.jit(jax.vmap(
         lambda rev: jax.vmap(edmo.run, in_axes=(0, None, None))(SEEDS, _quadratic_problem(rev),
                                                                  cfg)))

@@ -1,11 +1,14 @@
-"""The readings of Sections 3-4 (issue 14): each strategy's mechanism under each
-reading, the checks of docs/algorithm.md "How defaults are chosen", and the
-EDMO-v0.1 preset that reproduces the results made before the readings were chosen.
+"""The readings of Sections 3-4: each strategy's mechanism under each reading, the
+checks of docs/algorithm.md "How defaults are chosen", the defaults (EDMO as
+printed), the repairs of the preset EDMO-guided, and the EDMO-v0.1 preset that
+reproduces the results made before the readings were chosen.
 
 A mechanism test here tests the move itself on fixed inputs, never a benchmark
 score. Where a reading does not do what the paper's text says, the expectation is
 parametrised with `xfail(strict=True)`: it must keep failing.
 """
+
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -53,14 +56,18 @@ def _dmo_trajectory(key, problem, cfg):
     return xs, fs, jnp.arange(T) / T
 
 
-@pytest.fixture(scope="module")
-def states():
+def run_states():
     """One DMO run per smooth objective: (problem, xs, fs, progress)."""
     out = {}
     for i, (name, make) in enumerate(SMOOTH.items()):
         problem = make()
         out[name] = (problem,) + _dmo_states(problem, jax.random.key(i))
     return out
+
+
+@pytest.fixture(scope="module")
+def states():
+    return run_states()
 
 
 def _photo_inputs(key, x, f, p, problem, config):
@@ -120,16 +127,24 @@ def _brightest_projections(keys, x0, f0, p, problem):
     return jax.vmap(one)(keys)
 
 
-@pytest.fixture(scope="module")
-def projections(states):
+PROJECTION_STATES = (0, T // 2, 9 * T // 10)  # start, middle and late in the run
+
+
+def brightest_projections(states):
+    """Rule 2 (a): {pair: [projections of 4000 keys] at each of PROJECTION_STATES}."""
     problem, xs, fs, ps = states["CEC2017 F1"]
     keys = jax.random.split(jax.random.key(11), 4000)
     out = {}
-    for t in (0, T // 2, 9 * T // 10):  # start, middle and late in the run
+    for t in PROJECTION_STATES:
         res = _brightest_projections(keys, xs[t], fs[t], ps[t], problem)
         for pair, v in res.items():
             out.setdefault(pair, []).append(np.asarray(v))
     return out
+
+
+@pytest.fixture(scope="module")
+def projections(states):
+    return brightest_projections(states)
 
 
 @pytest.mark.parametrize("phi,gradient", _expected({("symmetric", "scaled"),
@@ -173,14 +188,19 @@ def _improvements(xs, fs, ps, keys, problem):
     return {pair: (jnp.sum(up), jnp.sum(down)) for pair, (up, down) in per_state.items()}
 
 
-@pytest.fixture(scope="module")
-def discordant(states):
+def discordant_moves(states):
+    """Rule 2 (b): {(objective, pair): (improved by +dI/dx only, by -dI/dx only)}."""
     out = {}
     for name, (problem, xs, fs, ps) in states.items():
         keys = jax.random.split(jax.random.key(12), T)
         for pair, (up, down) in _improvements(xs, fs, ps, keys, problem).items():
             out[(name, pair)] = (int(up), int(down))
     return out
+
+
+@pytest.fixture(scope="module")
+def discordant(states):
+    return discordant_moves(states)
 
 
 def _sign_test_z(up, down):
@@ -205,13 +225,19 @@ RUN_PAIRS = [("mound", "scaled"), ("positive", "scaled"), ("mound", "literal"),
 RUN_SEEDS = jax.random.split(jax.random.key(7), 30)
 
 
-def _true_vs_reversed(phi, gradient):
-    """Rule 2 (c): 30 paired EDMO runs (N = 12, T = 60) on the ill-conditioned
-    quadratic of tests/test_mechanisms.py, D = 5, with the true finite-difference
-    light gradient and with its sign flipped (every objective value stays true).
-    Returns (pairs where the true run ends lower, pairs where the reversed one does)."""
+RUN_T = 60  # the test's run length; docs/algorithm.md reports T in RUN_T_RANGE too
+RUN_T_RANGE = (15, 30, 60, 120)  # stated before it was measured at these T
+
+
+def _true_vs_reversed(phi, gradient, max_iters=RUN_T, base="EDMO-guided"):
+    """Rule 2 (c): 30 paired EDMO runs (N = 12, T = `max_iters`) on the
+    ill-conditioned quadratic of tests/test_mechanisms.py, D = 5, with the true
+    finite-difference light gradient and with its sign flipped (every objective
+    value stays true); every other reading is the preset `base`'s. Returns (pairs
+    where the true run ends lower, pairs where the reversed one does)."""
     from test_mechanisms import _quadratic_problem
-    cfg = edmo.Config(pop_size=12, max_iters=60, phototaxis_phi=phi, gradient_term=gradient)
+    cfg = edmo.preset(base, pop_size=12, max_iters=max_iters, phototaxis_phi=phi,
+                      gradient_term=gradient)
     runs = jax.jit(jax.vmap(lambda rev: jax.vmap(edmo.run, in_axes=(0, None, None))(
         RUN_SEEDS, _quadratic_problem(rev), cfg)))
     true, reversed_ = np.asarray(runs(jnp.array([False, True])).best_fitness)
@@ -227,18 +253,17 @@ def whole_runs():
     pytest.param(phi, g, **FAILS) if (phi, g) in {("mound", "literal"), ("symmetric", "scaled")}
     else (phi, g) for phi, g in RUN_PAIRS])
 def test_runs_along_the_light_gradient_end_below_runs_against_it(whole_runs, phi, gradient):
-    """Rule 2 (c), the check of issue 14's "Why" (a gradient that guides must make the
-    true gradient and a reversed one give different results): one-sided sign test
-    z >= 3 over 30 paired runs. The literal gradient term passes (a) and (b) through
-    the brightest member alone and fails here (14 of 30 when written); the symmetric
-    phi fails as in (a)."""
+    """Rule 2 (c) (a gradient that guides must make the true gradient and a reversed
+    one give different results): one-sided sign test z >= 3 over 30 paired runs. The
+    literal gradient term, as printed, passes (a) and (b) through the brightest
+    member alone and fails here; the symmetric phi fails as in (a)."""
     up, down = whole_runs[(phi, gradient)]
     assert _sign_test_z(up, down) >= 3, (up, down)
 
 
-def test_default_readings_pass_every_bdfss_check(projections, discordant, whole_runs):
-    """The defaults are among the readings that pass rule 2 (a), (b) and (c)."""
-    cfg = edmo.Config()
+def test_guided_readings_pass_every_bdfss_check(projections, discordant, whole_runs):
+    """EDMO-guided's readings are among those that pass rule 2 (a), (b) and (c)."""
+    cfg = edmo.preset("EDMO-guided")
     pair = (cfg.phototaxis_phi, cfg.gradient_term)
     for v in projections[pair]:
         assert v.mean() > 5 * v.std(ddof=1) / np.sqrt(v.size)
@@ -269,11 +294,16 @@ def _step_lengths(x, f, p, keys, lower, upper):
     return out
 
 
-@pytest.fixture(scope="module")
-def step_lengths(states):
+def retreat_step_lengths(states):
+    """{(phi, alpha_term): (mean step with alpha_max, with alpha_min)}, 500 keys."""
     problem, xs, fs, ps = states["shifted sphere"]
     keys = jax.random.split(jax.random.key(13), 500)
     return _step_lengths(xs[T // 2], fs[T // 2], ps[T // 2], keys, problem.lower, problem.upper)
+
+
+@pytest.fixture(scope="module")
+def step_lengths(states):
+    return retreat_step_lengths(states)
 
 
 @pytest.mark.parametrize("alpha_term", [pytest.param("scaled", **FAILS),
@@ -313,12 +343,19 @@ def test_tunnelling_has_both_regimes_of_section_4_2(cec_population, energy, offs
     assert bool(jnp.all(jnp.diff(prob[order]) <= 0))
 
 
-def test_default_energy_has_both_regimes(cec_population):
-    f = cec_population
-    v = dqtos.potential(f, 0.5)
+def _regimes(f, config):
+    """(some member has P_t = 1, some has P_t < 0.5) under `config`'s Eq. 15."""
+    v = dqtos.potential(f, config.v0)
     prob = dqtos.tunnelling_probability(
-        v, 0.1, dqtos.kinetic_energy(v, f, edmo.Config().tunnel_energy))
-    assert bool(jnp.any(prob == 1.0)) and bool(jnp.any(prob < 0.5))
+        v, config.gamma, dqtos.kinetic_energy(v, f, config.tunnel_energy))
+    return bool(jnp.any(prob == 1.0)), bool(jnp.any(prob < 0.5))
+
+
+def test_guided_energy_has_both_regimes_and_the_printed_one_not(cec_population):
+    """EDMO-guided's repair of Eq. 15 has both regimes on a CEC population; the
+    default, E_k = mean f as printed, triggers every member (f >= 100 > V0)."""
+    assert _regimes(cec_population, edmo.preset("EDMO-guided")) == (True, True)
+    assert _regimes(cec_population, edmo.Config()) == (True, False)
 
 
 @pytest.mark.parametrize("energy", ["potential", "fitness"])
@@ -391,8 +428,76 @@ def test_unknown_reading_raises_naming_the_valid_ones(field, value):
         edmo.Config(**{field: value})
 
 
+# Every non-budget field of edmo.Config as printed (hard-coded: the reference, not
+# read from code). Where the paper prints a formula, the field reads it as printed:
+# Eq. 20's factor is Eq. 5's glyph varphi, its gradient term the raw dI/dx and its
+# sensitivity term the bare alpha_i, Eq. 15's energy E_k = mean f, OLOBL also on the
+# initial population (4.4 (b), 4.5 (1)); Section 5's constants (peep = 2, V0 = 0.5,
+# gamma = 0.1, tau = 0.1 T_max, I_max = 1, alpha in [0.1, 0.9], delta = 0.01 (ub -
+# lb), bs = 3, L = 0.6 D bs). Where it prints none: Eq. 6 (garbled) "signed", the
+# gradient by finite differences (Eq. 19), bounds clipped as DMOA.m, DMOA.m's
+# defects off; light_step is used by the "scaled" readings only.
+PRINTED = dict(olobl=True, dqtos=True, bdfss=True, babysitters=3, exchange_factor=0.6,
+               gradient="fd", boundary="clip", matlab_defects=False, phototaxis_phi="mound",
+               gradient_term="literal", alpha_term="literal", olobl_init=True,
+               tunnel_energy="fitness", direction="signed", peep=2.0, v0=0.5, gamma=0.1,
+               tau_fraction=0.1, i_max=1.0, alpha_min=0.1, alpha_max=0.9, fd_step=0.01,
+               light_step=0.1)
+# EDMO-guided's repairs: field -> (value, the mechanism test it passes where the
+# printed reading fails, the constant it adds). docs/algorithm.md lists the same.
+REPAIRS = {
+    "gradient_term": ("scaled", "test_runs_along_the_light_gradient_end_below_runs_against_it",
+                      "light_step"),
+    "tunnel_energy": ("potential", "test_tunnelling_has_both_regimes_of_section_4_2", None),
+}
+BUDGET_FIELDS = {"pop_size", "max_iters", "max_evals"}
+
+
+def _non_budget_fields():
+    return {f.name for f in dataclasses.fields(edmo.Config)} - BUDGET_FIELDS
+
+
+def test_defaults_are_edmo_as_printed():
+    """Each field of edmo.Config() against the printed reading; preset EDMO is the
+    same run."""
+    assert _non_budget_fields() == set(PRINTED)  # a new field needs a decision
+    for cfg in (edmo.Config(), edmo.preset("EDMO")):
+        for name, value in PRINTED.items():
+            assert getattr(cfg, name) == value, name
+            assert type(getattr(cfg, name)) is type(value), name
+    assert edmo.Config().pop_size == 50 and edmo.Config().max_iters == 500
+
+
+def test_edmo_guided_is_the_printed_edmo_with_its_documented_repairs():
+    """Each field of EDMO-guided: the repair documented for it, else the printed
+    reading; every repair names a mechanism test of this module that its value
+    passes and the printed value fails (parametrised above), and a constant of
+    Config's that it uses."""
+    cfg = edmo.preset("EDMO-guided")
+    assert set(edmo.PRESETS["EDMO-guided"]) == _non_budget_fields()  # independent of defaults
+    for name, value in PRINTED.items():
+        want = REPAIRS[name][0] if name in REPAIRS else value
+        assert getattr(cfg, name) == want, name
+        assert type(getattr(cfg, name)) is type(want), name
+    for name, (value, test, constant) in REPAIRS.items():
+        assert callable(globals()[test]), test
+        assert PRINTED[name] != value
+        assert constant is None or constant in PRINTED
+
+
+def test_guided_repairs_pass_where_the_printed_readings_fail(whole_runs, cec_population):
+    """The mechanism behind each repair, at the two presets: rule 2 (c) (z >= 3 for
+    the guided gradient term, not for the printed one) and Section 4.2's regimes."""
+    printed, guided = edmo.Config(), edmo.preset("EDMO-guided")
+    assert _sign_test_z(*whole_runs[(guided.phototaxis_phi, guided.gradient_term)]) >= 3
+    assert _sign_test_z(*whole_runs[(printed.phototaxis_phi, printed.gradient_term)]) < 3
+    for offset in OFFSETS.values():
+        assert _regimes(offset(cec_population), guided) == (True, True), offset
+        assert _regimes(offset(cec_population), printed) != (True, True), offset
+
+
 # Every non-budget field of edmo.Config as it was at commit ee2e7d0, before the
-# readings of issue 14 were chosen (hard-coded: the reference, not read from code).
+# readings were chosen (hard-coded: the reference, not read from code).
 OLD_DEFAULTS = dict(olobl=True, dqtos=True, bdfss=True, babysitters=3, exchange_factor=0.6,
                     gradient="fd", boundary="clip", matlab_defects=False,
                     phototaxis_phi="symmetric", peep=2.0, v0=0.5, gamma=0.1,
@@ -405,9 +510,7 @@ OLD_READINGS = dict(gradient_term="scaled", alpha_term="scaled", olobl_init=Fals
 
 def test_edmo_v0_1_selects_every_old_reading():
     cfg = edmo.preset("EDMO-v0.1")
-    budget = {"pop_size", "max_iters", "max_evals"}
-    fields = {f.name for f in __import__("dataclasses").fields(edmo.Config)} - budget
-    assert fields == set(OLD_DEFAULTS) | set(OLD_READINGS)  # a new field needs a decision
+    assert _non_budget_fields() == set(OLD_DEFAULTS) | set(OLD_READINGS)  # a new field needs a decision
     for name, value in {**OLD_DEFAULTS, **OLD_READINGS}.items():
         assert getattr(cfg, name) == value, name
         assert type(getattr(cfg, name)) is type(value), name

@@ -124,9 +124,10 @@ F_DQTOS = np.array([0.0, 6.0, 8.0, 9.0, 10.0])
 V0, GAMMA = 0.5, 0.5
 
 
-def _probability_by_hand(f, v0, gamma):
+def _probability_by_hand(f, v0, gamma, energy="potential"):
     v = np.abs(f - f.min()) / (f.max() - f.min()) * v0  # Eq. 14
-    e = v.mean()  # the energy: the mean potential
+    # the energy: the mean potential, or E_k = mean f as printed
+    e = v.mean() if energy == "potential" else f.mean()
     return np.where(v <= e, 1.0, np.exp(-2.0 * np.sqrt(np.maximum(v - e, 0.0)) / gamma))
 
 
@@ -154,17 +155,19 @@ def test_jump_eq16(t):
                                x + beta * temperature * delta, rtol=1e-13)
 
 
-def _tunnel_setup(n=5):
+def _tunnel_setup(n=5, energy="potential"):
     p = problems.from_function(lambda x: jnp.sum(x**2), -jnp.ones(2), jnp.ones(2))
     x = jnp.asarray(np.linspace(-0.9, 0.9, 2 * n).reshape(n, 2))
-    cfg = edmo.Config(pop_size=n + 3, max_iters=10, v0=V0, gamma=GAMMA)
+    cfg = edmo.Config(pop_size=n + 3, max_iters=10, v0=V0, gamma=GAMMA, tunnel_energy=energy)
     return p, x, cfg
 
 
-def test_tunnelled_fraction_over_many_keys_is_mean_probability():
+@pytest.mark.parametrize("energy", ["potential", "fitness"])
+def test_tunnelled_fraction_over_many_keys_is_mean_probability(energy):
     """Eq. 15 as `_tunnel` uses it: member i jumps (and is charged) with probability
-    P_t,i; over many keys the tunnelled count per member matches P_t."""
-    p, x, cfg = _tunnel_setup()
+    P_t,i; over many keys the tunnelled count per member matches P_t. With the
+    printed E_k = mean f (6.6 here, above every V) every member jumps."""
+    p, x, cfg = _tunnel_setup(energy=energy)
     f = jnp.asarray(F_DQTOS)
     tracker = accounting.new_tracker(len(edmo.PHASES), 2, x.dtype)
 
@@ -173,10 +176,13 @@ def test_tunnelled_fraction_over_many_keys_is_mean_probability():
 
     keys = jax.random.split(jax.random.key(5), 4000)
     tunnelled = np.asarray(jax.jit(jax.vmap(once))(keys))
-    prob = _probability_by_hand(F_DQTOS, V0, GAMMA)
+    prob = _probability_by_hand(F_DQTOS, V0, GAMMA, energy)
     expected, sd = prob.sum(), np.sqrt(np.sum(prob * (1 - prob)) / len(keys))
-    assert abs(float(np.mean(tunnelled)) - expected) < 5 * sd, (np.mean(tunnelled), expected)
-    assert expected < len(prob) - 1  # far from "every member jumps"
+    assert abs(float(np.mean(tunnelled)) - expected) <= 5 * sd, (np.mean(tunnelled), expected)
+    if energy == "potential":
+        assert expected < len(prob) - 1  # far from "every member jumps"
+    else:
+        assert np.all(tunnelled == len(prob))
 
 
 def test_tunnel_keeps_a_jump_only_if_not_worse():

@@ -9,6 +9,13 @@ of Tables 5-7 in the paper's column order (`PAPER_ALGORITHMS`), all but CO_DWO,
 which could not be identified (docs/rivals.md). `edmo run` and the studies keep
 the general-purpose baselines (`RUN_BASELINES`): the paper's rivals include MSMA,
 whose local search spends about 239000 evaluations a run (docs/rivals.md).
+
+CEC-budget protocol (`cec-budget-*`): the same algorithms, and EDMO-guided beside
+EDMO as printed, each given the CEC budget, 10000 D evaluations a run (N = 50, 30
+runs, seed 0): every run spends exactly that many and reads each `t/T` schedule as
+evaluations spent / budget, so no algorithm is cut short. Its seeds are the paper
+presets' (they depend on the problem and the run only), so its cells pair with
+theirs.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ from edmo_jax import algorithms
 from edmo_jax.experiments.spec import Budget, Sweep
 
 PAPER_BUDGET = Budget(pop_size=50, max_iters=500)
+CEC_BUDGET = Budget(pop_size=50, evals_per_dim=10000)
 PAPER_RUNS = 30
 # Tables 5-7's columns, in order (CO_DWO left out: not identified).
 PAPER_ALGORITHMS = ("QANA", "SMO", "IAO", "CMA-ES", "L-SHADE", "LSHADE-cnEpSin", "GSA", "IPO",
@@ -47,9 +55,20 @@ def run_algorithms() -> Tuple[str, ...]:
     return ("EDMO", "DMO") + _present(RUN_BASELINES)
 
 
-def _paper(suite: str, dim: int, name: str, algos=None, reference: str = "EDMO") -> Sweep:
+def _paper(suite: str, dim: int, name: str, algos=None, reference: str = "EDMO",
+           budget: Budget = PAPER_BUDGET) -> Sweep:
     return Sweep(suite=suite, dims=(dim,), algorithms=algos or paper_algorithms(),
-                 runs=PAPER_RUNS, budget=PAPER_BUDGET, seed=0, name=name, reference=reference)
+                 runs=PAPER_RUNS, budget=budget, seed=0, name=name, reference=reference)
+
+
+def cec_budget_algorithms() -> Tuple[str, ...]:
+    """The paper's algorithms (EDMO as printed among them) and EDMO-guided last."""
+    return paper_algorithms() + ("EDMO-guided",)
+
+
+def _cec_budget(suite: str, dim: int) -> Sweep:
+    return _paper(suite, dim, f"cec-budget-{suite}-d{dim}", cec_budget_algorithms(),
+                  budget=CEC_BUDGET)
 
 
 PRESETS: Dict[str, Tuple[str, Callable[[], Sweep]]] = {
@@ -63,6 +82,12 @@ PRESETS: Dict[str, Tuple[str, Callable[[], Sweep]]] = {
                        lambda: _paper("cec2017", 30, "paper-ablation", ABLATION)),
     "paper-peep": ("Table 2: EDMO with peep = 1, 2, 3, 4 on CEC2017, D = 30",
                    lambda: _paper("cec2017", 30, "paper-peep", PEEP, "EDMO[peep=2]")),
+    "cec-budget-cec2017-d30": ("CEC2017 F1, F3-F30, D = 30, paper's algorithms and "
+                               "EDMO-guided, 10000 D evaluations each",
+                               lambda: _cec_budget("cec2017", 30)),
+    "cec-budget-cec2020-d10": ("CEC2020 F1-F10, D = 10, paper's algorithms and EDMO-guided, "
+                               "10000 D evaluations each",
+                               lambda: _cec_budget("cec2020", 10)),
     "run": ("`edmo run`: EDMO, DMO and the baselines on CEC2020, D = 10, 30 runs, N = 30, "
             "T = 200", lambda: Sweep(suite="cec2020", dims=(10,), algorithms=run_algorithms(),
                                      runs=30, budget=RUN_BUDGET, seed=0, name="edmo run",

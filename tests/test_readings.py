@@ -9,6 +9,8 @@ parametrised with `xfail(strict=True)`: it must keep failing.
 """
 
 import dataclasses
+import os
+import re
 
 import jax
 import jax.numpy as jnp
@@ -483,6 +485,34 @@ def test_edmo_guided_is_the_printed_edmo_with_its_documented_repairs():
         assert callable(globals()[test]), test
         assert PRINTED[name] != value
         assert constant is None or constant in PRINTED
+
+
+def _doc_table():
+    """{field: (default, EDMO-guided, EDMO-v0.1)} of docs/algorithm.md's table "The
+    choice and its evidence", each cell's first backticked value."""
+    path = os.path.join(os.path.dirname(__file__), "..", "docs", "algorithm.md")
+    text = open(path).read().split("### The choice and its evidence", 1)[1]
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        field = re.search(r"`(\w+)`", cells[0]) if line.startswith("| ") else None
+        if field and field.group(1) in PRINTED and len(cells) == 5:
+            first = [re.search(r"`([^`]+)`", cells[i]).group(1).strip('"') for i in (1, 3, 4)]
+            rows[field.group(1)] = tuple(first)
+    return rows
+
+
+def test_the_doc_table_states_each_reading_of_the_three_presets():
+    """docs/algorithm.md's table gives, for every reading, the default as printed,
+    EDMO-guided's value and EDMO-v0.1's, as the code has them."""
+    rows = _doc_table()
+    assert set(rows) == {"phototaxis_phi", "gradient_term", "alpha_term", "olobl_init",
+                         "tunnel_energy", "direction"}
+    guided, v0_1 = edmo.preset("EDMO-guided"), edmo.preset("EDMO-v0.1")
+    for name, (default, g, v) in rows.items():
+        assert default == str(PRINTED[name]), name
+        assert g == str(getattr(guided, name)), name
+        assert v == str(getattr(v0_1, name)), name
 
 
 def test_guided_repairs_pass_where_the_printed_readings_fail(whole_runs, cec_population):

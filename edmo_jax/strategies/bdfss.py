@@ -61,9 +61,12 @@ def autodiff_gradient(objective, params, x: jax.Array, f_best, f_worst, i_max) -
 def unit_direction(g: jax.Array) -> jax.Array:
     """The gradient scaled to unit max-norm per row (zero rows stay zero).
 
-    Eq. 20 adds `xi * dI/dx` to a displacement; the raw gradient's magnitude
-    depends on the fitness scale, so the "scaled" reading uses only its direction
-    and gives it the length `light_step (ub - lb)`.
+    Eq. 20 adds `xi * dI/dx` to a displacement. Eq. 17 divides by `f_best -
+    f_worst`, so the raw gradient does not change when f is scaled or shifted; it
+    is in light per unit of x, about `I_max` over the population's spread, and so
+    depends on the units of x and on that spread (tiny while the population is
+    spread, large once it has collapsed). The "scaled" reading uses only its
+    direction and gives it the length `light_step (ub - lb)`.
     """
     norm = jnp.max(jnp.abs(g), axis=-1, keepdims=True)
     return jnp.where(norm > 0, g / jnp.where(norm > 0, norm, 1.0), 0.0)
@@ -94,8 +97,9 @@ def phototaxis_factor(key: jax.Array, shape, dtype, reading: str, mound=None) ->
 
 def gradient_term(xi: jax.Array, grad: jax.Array, unit: jax.Array, reading: str) -> jax.Array:
     """Eq. 20's `xi * dI/dx`: "literal" the raw gradient of Eq. 19 (units of light
-    per unit of x, so its size depends on the fitness scale and the population's
-    spread); "scaled" its unit max-norm direction times the length `unit`."""
+    per unit of x: its size does not depend on the scale of f, which Eq. 17 divides
+    out, but on the units of x and the population's spread); "scaled" its unit
+    max-norm direction times the length `unit`."""
     if reading == "literal":
         return xi * grad
     return xi * unit_direction(grad) * unit

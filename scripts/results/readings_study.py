@@ -1,16 +1,18 @@
-"""EDMO under each reading of Sections 3-4 (issue 14), one command.
+"""EDMO under each reading of Sections 3-4, one command.
 
 Every variant runs on CEC2017 F1, F3-F30 with 30 paired runs (the sweep's seeds
 depend on the problem and the run only), at the paper's iteration budget (N = 50,
 T = 500) and at the CEC evaluation budget (N = 50, 10000 D evaluations), D = 10
 and D = 30. Verdicts: Wilcoxon signed-rank of the reference EDMO-v0.1 (every
-reading as before issue 14) against each variant, paired, alpha = 0.05
+reading as first chosen) against each variant, paired, alpha = 0.05
 (`experiments.stats.compare`); Friedman mean ranks over mean errors; the
 evaluations each variant spends. Errors are f - f*.
 
     python scripts/results/readings_study.py --budget cec --dims 10     # one part
     python scripts/results/readings_study.py                            # all four parts
     python scripts/results/readings_study.py --from-archive docs/results/readings/cec-d10
+    python scripts/results/readings_study.py --mechanism-runs    # rule 2 (c) over its T
+    python scripts/results/readings_study.py --mechanism-tests   # rule 2 (a), (b), ...
 
 Each part writes docs/results/readings/<budget>-d<D>/ (archive.npz, the sweep's
 archive with the wall time and command in its `extra`; report.md, runs.csv with
@@ -20,6 +22,14 @@ repository. `--from-archive PART...` rebuilds the three files of each part from
 its archive.npz alone, byte for byte, into --out/<part> (default: in place). `--variants` runs a
 subset (labels of VARIANTS). The choice of the defaults does not depend on this
 study (docs/algorithm.md, "How defaults are chosen").
+
+`--mechanism-runs` runs no sweep: it prints rule 2 (c) of docs/algorithm.md (30
+paired whole runs with the true and the reversed light gradient,
+`tests/test_readings.py: _true_vs_reversed`, the function the test calls) for every
+(phi, gradient term) pair, at every run length T of `test_readings.RUN_T_RANGE`,
+with EDMO-guided's other readings, and for EDMO as printed. `--mechanism-tests`
+prints the numbers of the other mechanism tests the same way (the functions and keys
+of tests/test_readings.py).
 """
 
 from __future__ import annotations
@@ -142,6 +152,69 @@ def write_part(arc: archive.Archive, out: pathlib.Path) -> str:
     return write_report(arc, arc.dims[0], out, arc.extra["wall_s"], arc.extra["command"])
 
 
+def _test_readings():
+    import sys
+    sys.path.insert(0, str(ROOT / "tests"))
+    import test_readings
+    return test_readings
+
+
+def mechanism_runs() -> str:
+    """Rule 2 (c) over its stated range of T: a markdown table of (true run lower,
+    reversed run lower) of 30 pairs, the sign test's z and the verdict (z >= 3)."""
+    t = _test_readings()
+    rows = [(f"{phi}-{g}", phi, g, "EDMO-guided") for phi, g in t.PAIRS]
+    rows.append(("EDMO as printed (mound-literal, E_k = mean f)", "mound", "literal", "EDMO"))
+    lines = ["| readings | " + " | ".join(f"T = {T}" for T in t.RUN_T_RANGE) + " |",
+             "|---|" + "---:|" * len(t.RUN_T_RANGE)]
+    for name, phi, g, base in rows:
+        cells = []
+        for T in t.RUN_T_RANGE:
+            up, down = t._true_vs_reversed(phi, g, max_iters=T, base=base)
+            z = t._sign_test_z(up, down)
+            cells.append(f"{up} / {down}, z = {z:.2f} {'pass' if z >= 3 else 'fail'}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        print(lines[-1], flush=True)
+    return "\n".join(lines)
+
+
+def mechanism_tests() -> str:
+    """The numbers of rule 2 (a), (b), the sensitivity and the DQTOS tests, from the
+    functions the tests of tests/test_readings.py call, with their keys."""
+    import jax.numpy as jnp
+    from edmo_jax.strategies import dqtos
+    t = _test_readings()
+    states = t.run_states()
+    out = ["Rule 2 (a): the brightest member's photo step on CEC2017 F1, D = 10, 4000 keys; "
+           f"at t/T = {', '.join(str(i / t.T) for i in t.PROJECTION_STATES)}: mean projection on "
+           "+dI/dx / its standard error; share of keys > 0; mean projection"]
+    for pair, vs in t.brightest_projections(states).items():
+        out.append(f"  {pair[0]}-{pair[1]}: " + "; ".join(
+            f"{v.mean() / (v.std(ddof=1) / np.sqrt(v.size)):+.1f} SE, {np.mean(v > 0):.1%}, "
+            f"{v.mean():.2g}" for v in vs))
+    out.append("Rule 2 (b): members improved by the +dI/dx move only / the -dI/dx move only, z")
+    for (objective, pair), (up, down) in t.discordant_moves(states).items():
+        out.append(f"  {objective}, {pair[0]}-{pair[1]}: {up} / {down}, "
+                   f"z = {t._sign_test_z(up, down):.1f}")
+    out.append("Sensitivity: mean retreat-step length, every alpha_i = alpha_max / alpha_min")
+    for (phi, term), (fine, coarse) in t.retreat_step_lengths(states).items():
+        out.append(f"  {phi}, {term}: {float(fine):.3g} / {float(coarse):.3g}")
+    f0 = states["CEC2017 F1"][2][t.T // 2]
+    out.append(f"DQTOS: a mid-run CEC2017 F1 population (f from {float(jnp.min(f0)):.2g} to "
+               f"{float(jnp.max(f0)):.2g}): members with P_t = 1 of {f0.size}; mean P_t in the "
+               "better half / the worse half")
+    for energy in ("potential", "fitness"):
+        for offset, shift in t.OFFSETS.items():
+            f = shift(f0)
+            v = dqtos.potential(f, 0.5)
+            prob = np.asarray(dqtos.tunnelling_probability(
+                v, 0.1, dqtos.kinetic_energy(v, f, energy)))
+            worse = np.asarray(v > jnp.median(v))
+            out.append(f"  {energy}, f {offset}: {int(np.sum(prob == 1.0))}, "
+                       f"{prob[~worse].mean():.3f} / {prob[worse].mean():.3f}")
+    return "\n".join(out)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", nargs="+", choices=list(BUDGETS), default=list(BUDGETS))
@@ -159,7 +232,20 @@ def main(argv=None):
     ap.add_argument("--from-archive", nargs="+", default=None, metavar="PART",
                     help="rebuild each part's report from its archive.npz alone (a file, or "
                          "a folder holding one) into --out/<part>; runs nothing")
+    ap.add_argument("--mechanism-runs", action="store_true",
+                    help="print rule 2 (c) over its range of T (docs/algorithm.md); runs no sweep")
+    ap.add_argument("--mechanism-tests", action="store_true",
+                    help="print the numbers of rule 2 (a), (b), the sensitivity and the DQTOS "
+                         "tests (docs/algorithm.md); runs no sweep")
     args = ap.parse_args(argv)
+    if args.mechanism_runs or args.mechanism_tests:
+        import jax
+        jax.config.update("jax_enable_x64", True)  # as tests/conftest.py
+        if args.mechanism_tests:
+            print(mechanism_tests(), flush=True)
+        if args.mechanism_runs:
+            print(mechanism_runs())
+        return
     if args.from_archive:
         for part in args.from_archive:
             path = part if os.path.isfile(part) else os.path.join(part, archive.FILE)

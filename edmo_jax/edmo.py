@@ -33,9 +33,7 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, bounds, configs, loop, selection
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
+from edmo_jax.core import accounting, bounds, configs, contract, loop, selection
 from edmo_jax.strategies import bdfss, dmo, dqtos, olobl
 
 PHASES = ("init", "foraging", "scout", "babysitter", "olobl", "dqtos", "bdfss")
@@ -169,9 +167,9 @@ _CHOICES = {"gradient": GRADIENTS, "phototaxis_phi": PHOTOTAXIS_PHI,
             "tunnel_energy": dqtos.ENERGY_READINGS, "direction": dmo.DIRECTION_READINGS}
 
 
-_LEAVES = ("peep", "v0", "gamma", "tau_fraction", "i_max", "alpha_min", "alpha_max",
-           "fd_step", "light_step")
-configs.register(Config, _LEAVES)
+# exchange_factor is static: the exchange's limit L = round(exchange_factor * D * bs)
+# is computed on the host
+configs.register(Config, static=("exchange_factor",))
 
 
 # EDMO-v0.1: every non-budget field as first chosen, before the readings study
@@ -226,14 +224,12 @@ class State(NamedTuple):
     fitness: jax.Array  # (n,)
     counters: jax.Array  # (n,) C_i, failed trials since the last exchange
     mound_mean: jax.Array  # () phi_bar of the previous iteration (Eq. 5)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
     """Diagnostics of one step."""
 
-    n_evals: jax.Array  # evaluations so far
-    best_fitness: jax.Array
     tunnelled: jax.Array  # DQTOS jumps made
     tunnel_accepted: jax.Array
     exchanged: jax.Array  # babysitter exchanges
@@ -447,8 +443,7 @@ def step(state: State, key: jax.Array, problem, config: Config):
     x, f, counters, exchanged, tracker = _exchange(k[4], x, f, counters, problem, config,
                                                    tracker)
     state = State(x, f, counters, mound_mean, tracker)
-    info = Info(tracker.total, tracker.best_fitness, tunnelled, accepted, exchanged,
-                improved, retreat, tracker.n_nonfinite)
+    info = Info(tunnelled, accepted, exchanged, improved, retreat, tracker.n_nonfinite)
     return state, info
 
 
@@ -471,8 +466,13 @@ def evals_per_iteration(config: Config, dim: int) -> int:
     return per
 
 
+DATA_DEPENDENT_PHASES = ("babysitter", "dqtos")  # the exchanges and jumps triggered
+
+
 def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
+    """Host-side checks of a (problem, config) pair, before anything is traced: the
+    generic ones, except that `max_evals` may stop OLOBL on the initial population
+    (it must cover the n foragers only), and a differentiable problem for autodiff."""
     if not isinstance(config, Config):
         raise ValueError(f"expected an edmo.Config, got {type(config).__name__}")
     loop.check_problem(problem)
@@ -484,10 +484,4 @@ def validate(problem, config: Config) -> None:
                          f'{problem.name} is not: use gradient="fd"')
 
 
-def n_iterations(problem, config: Config) -> int:
-    """Scan length: max_iters, or enough iterations to spend max_evals."""
-    return loop.n_iterations(config, init_evals(config, problem.dim),
-                               evals_per_iteration(config, problem.dim))
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

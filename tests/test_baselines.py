@@ -1,8 +1,6 @@
 """The baselines on the common interface: determinism, vmap, bounds, evaluation
 accounting, budgets and convergence (edmo_jax.baselines.*)."""
 
-import importlib
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -12,41 +10,36 @@ import fast_compile
 import problems
 from edmo_jax import algorithms
 from edmo_jax.core import loop
-from edmo_jax.baselines import NAMES, _common, cmaes, lshade
+from edmo_jax.baselines import _common, cmaes, lshade
 from reference_runs import BOXED_SPHERE as PROBLEM, ITERS, LOWER, POP, UPPER, baseline_run
 
 D = 10
+# Every registered algorithm but the EDMO presets (tests/test_edmo.py), by name.
+NAMES = sorted(name for name, a in algorithms.available().items()
+               if a.module != "edmo_jax.edmo")
 # The reduction of the best error each baseline must reach at this budget: 1e-3,
 # except rivals of the EDMO paper that stall on the shifted sphere: OMA's default
 # reading (the objective lens steps towards the best) collapses early, 0.005-0.20
 # over 30 seeds (docs/rivals.md); SMO with the paper's separation operator and IAO
 # stall at a level that varies with the seed (key 0: 4.7e-4 and 5.9e-3, other
 # seeds up to ~0.05).
-CONVERGENCE = {"oma": 0.5, "smo": 0.1, "iao": 0.05}
+CONVERGENCE = {"OMA": 0.5, "SMO": 0.1, "IAO": 0.05}
 
 
 def _mod(name):
-    return importlib.import_module(f"edmo_jax.baselines.{name}")
+    return algorithms.get(name).mod
 
 
-def _expected_evals(name, config, res):
-    """Evaluations of a run; None where the count is random (then tested in the
-    module's own tests)."""
-    m = _mod(name)
-    if hasattr(m, "evals_per_run"):  # not N an iteration, or data-dependent phases
-        return m.evals_per_run(config, D) + sum(
-            int(res.evals_by_phase[m.PHASES.index(p)]) for p in m.DATA_DEPENDENT_PHASES)
-    if name in ("lshade", "lshade_cnepsin"):
-        return lshade.total_evals(config)
-    if hasattr(_mod(name), "total_evals"):
-        return _mod(name).total_evals(config)
-    per = 2 * config.pop_size if name == "gradient" else config.pop_size
-    return config.pop_size + per * config.max_iters
+def _expected_evals(m, config, res):
+    """Evaluations of a run under `max_iters`: the module's `evals_per_run`, and what
+    its data-dependent phases spent in `res`."""
+    return m.evals_per_run(config, D) + sum(
+        int(res.evals_by_phase[m.PHASES.index(p)]) for p in m.DATA_DEPENDENT_PHASES)
 
 
 def _run(name):
     """One jitted run per baseline, shared by the tests (and test_regression)."""
-    return baseline_run(name)
+    return baseline_run(_mod(name).__name__.rsplit(".", 1)[-1])
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -55,9 +48,10 @@ def test_interface(name):
     c = m.Config(pop_size=20, max_iters=10)
     assert c.max_evals is None and c.boundary == "clip"
     assert isinstance(m.PHASES, tuple) and m.PHASES[0] == "init"
-    for attr in ("init", "step", "run", "State"):
-        assert callable(getattr(m, attr))
-    assert m.__name__ in {a.module for a in algorithms.available().values()}
+    for attr in ("init", "step", "run", "run_traced", "validate", "n_iterations",
+                 "init_evals", "evals_per_iteration", "evals_per_run", "State", "Info"):
+        assert callable(getattr(m, attr)), attr
+    assert set(m.DATA_DEPENDENT_PHASES) <= set(m.PHASES)
     with pytest.raises(ValueError):
         m.Config(pop_size=0, max_iters=10)
     with pytest.raises(ValueError):
@@ -79,9 +73,8 @@ def test_deterministic_in_bounds_counted_and_converges(name):
     pop = np.asarray(res.population)
     assert np.all((pop >= LOWER) & (pop <= UPPER))
     # accounting
-    expected = _expected_evals(name, config, res)
-    if expected is not None:
-        assert int(res.n_evals) == expected and int(res.evals[-1]) == expected
+    expected = _expected_evals(m, config, res)
+    assert int(res.n_evals) == expected and int(res.evals[-1]) == expected
     assert int(np.sum(res.evals_by_phase)) == int(res.n_evals) == int(res.evals[-1])
     assert res.curve.shape == (m.n_iterations(PROBLEM, config),)
     assert np.all(np.diff(np.asarray(res.evals)) >= 0)
@@ -94,7 +87,7 @@ def test_deterministic_in_bounds_counted_and_converges(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_vmap_equals_loop(name):
-    if name == "smo":
+    if name == "SMO":
         pytest.skip("SMO makes exact copies of its best, and the batched and single programs "
                     "may round f at equal points apart by an ulp, so ties break apart; "
                     "tests/test_rivals_b.py checks SMO on an exactly evaluated objective")
@@ -128,8 +121,8 @@ def test_eval_budget_exact_and_flat(name):
     assert evals[-1] == budget
     done = int(np.argmax(evals == budget))
     assert np.all(curve[done:] == curve[done]) and np.all(evals[done:] == budget)
-    if not hasattr(m, "evals_per_run") and _expected_evals(
-            name, m.Config(pop_size=POP, max_iters=ITERS), None) is not None:
+    assert int(res.n_evals) == m.evals_per_run(config, D)
+    if not m.DATA_DEPENDENT_PHASES:
         assert done >= len(evals) - 2  # the scan is not much longer than needed
     assert int(res.n_nonfinite) == 0
 
@@ -138,16 +131,16 @@ def test_lshade_population_schedule():
     # N_init 10 -> N_min 4 over T = 3: round(10 - 6 t / 3) = 8, 6, 4
     c = lshade.Config(pop_size=10, max_iters=3)
     np.testing.assert_array_equal(lshade.population_sizes(c), [10, 8, 6, 4])
-    assert lshade.total_evals(c) == 10 + 10 + 8 + 6
+    assert lshade.evals_per_run(c, D) == 10 + 10 + 8 + 6
     # the CEC budget at D = 10 (N_init = 180): the generation count the
     # LSHADE-cnEpSin authors hard-code (G_max = 2163)
     c = lshade.cec_config(10)
     assert len(lshade.population_sizes(c)) - 1 == 2163
-    assert lshade.total_evals(c) == 100000
+    assert lshade.evals_per_run(c, D) == 100000
 
 
 def test_lshade_population_shrinks_in_run():
-    m, config, _, res = _run("lshade")
+    m, config, _, res = _run("L-SHADE")
     assert int(np.sum(np.isfinite(res.fitness))) == config.min_pop_size
 
 

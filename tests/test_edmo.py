@@ -130,6 +130,16 @@ def test_every_preset_beats_random_search_by_far(name, problem):
     np.testing.assert_allclose(p(res.best_position), res.best_fitness, rtol=1e-12)
 
 
+@pytest.mark.parametrize("name", sorted(edmo.PRESETS))
+def test_every_preset_spends_its_evals_per_run(name):
+    """A run's evaluations are `evals_per_run` and what the data-dependent phases
+    (the exchanges, DQTOS's jumps) spent."""
+    p, cfg, res = preset_run(name, "sphere")
+    extra = sum(int(res.evals_by_phase[edmo.PHASES.index(phase)])
+                for phase in edmo.DATA_DEPENDENT_PHASES)
+    assert int(res.n_evals) == edmo.evals_per_run(cfg, p.dim) + extra
+
+
 def test_best_position_evaluates_to_best_fitness():
     p = rastrigin()
     res = run(jax.random.key(2), p, edmo.Config(**SMALL))

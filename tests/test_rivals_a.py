@@ -163,7 +163,7 @@ def test_fixed_evaluations_per_iteration(module, per_iter):
     assert np.all(evals[:, 0] == n + per_iter * n)
     counts = np.asarray(res.evals_by_phase)
     assert np.all(counts[:, 0] == n) and np.all(counts[:, 1:] == n * t)
-    assert module.total_evals(config) == n * (1 + per_iter * t)
+    assert module.evals_per_run(config, D) == n * (1 + per_iter * t)
 
 
 @pytest.mark.parametrize("reference", [False, True])
@@ -204,7 +204,7 @@ def test_jso_population_size_and_cec_config():
     c = jso.cec_config(10)
     assert (c.pop_size, c.max_evals, c.boundary, c.memory_size, c.archive_rate, c.p_best) == (
         182, 100000, "midpoint", 5, 1.0, 0.25)
-    assert jso.total_evals(c) == 100000
+    assert jso.evals_per_run(c, 10) == 100000
     with pytest.raises(ValueError, match="memory_size"):
         jso.Config(memory_size=1)
 

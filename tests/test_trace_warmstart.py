@@ -96,15 +96,17 @@ def runs(request) -> Runs:
 
 
 def test_trace_is_stacked_per_iteration_and_agrees_with_the_result(runs):
+    """The Info of every iteration, stacked; the counts and the best-so-far per
+    iteration are the Result's `evals` and `curve`, not repeated in Info."""
     algo = ALGORITHMS[runs.name]
     n_iters = algo.mod.n_iterations(SPHERE, tiny_config(algo))
+    assert not {"n_evals", "best_fitness"} & set(algo.mod.Info._fields)
     for result, info in ((runs.warm, runs.warm_info), (runs.rand, runs.rand_info)):
         assert type(info) is algo.mod.Info
         chex.assert_tree_shape_prefix(info, (len(KEYS), n_iters))
-        chex.assert_trees_all_equal(info.n_evals, result.evals)  # per iteration
-        chex.assert_trees_all_equal(info.best_fitness, result.curve)
-        chex.assert_trees_all_equal(info.n_evals[:, -1], result.n_evals)
-        chex.assert_trees_all_equal(info.best_fitness[:, -1], result.best_fitness)
+        chex.assert_shape((result.evals, result.curve), (len(KEYS), n_iters))
+        chex.assert_trees_all_equal(result.evals[:, -1], result.n_evals)
+        chex.assert_trees_all_equal(result.curve[:, -1], result.best_fitness)
 
 
 def test_warm_start_evaluates_exactly_the_given_points(runs):

@@ -10,16 +10,28 @@ place.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, bounds
+from edmo_jax.core import accounting, bounds, loop
 
 # The boundary handling of JADE, SHADE and L-SHADE: a coordinate past a bound is
 # put half-way between the bound and the parent's coordinate.
 MIDPOINT = "midpoint"
+
+
+def drawn_population(draw: Callable, problem, config, n_phases: int, phase: int,
+                     population: Optional[jax.Array] = None):
+    """`loop.initial_population` with an algorithm's own draw: `draw()`'s
+    `(pop_size, D)` points, or the warm start `population`, evaluated in `phase`
+    on a fresh tracker. Returns `(x, f, tracker)`."""
+    x = draw() if population is None else loop.given_population(problem, population,
+                                                                 config.pop_size)
+    tracker = accounting.new_tracker(n_phases, problem.dim, x.dtype)
+    f, tracker = accounting.evaluate(problem, tracker, x, phase, config.max_evals)
+    return x, f, tracker
 
 
 # -- DE and selection helpers --------------------------------------------------

@@ -39,9 +39,7 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, bounds, configs, loop
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
+from edmo_jax.core import accounting, bounds, configs, contract, loop
 from edmo_jax.strategies import dmo
 
 PHASES = ("init", "foraging", "scout", "relocation", "babysitter")
@@ -49,12 +47,11 @@ INIT, FORAGING, SCOUT, RELOCATION, BABYSITTER = range(len(PHASES))
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """BDMSAO settings (EDMO Table 3: peep, T0, alpha = 2, 0.1, 0.99).
 
     Attributes:
       pop_size: N, babysitters included (n = N - babysitters forage).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip" (default), "reflect" or "random".
       babysitters: bs = 3, also the most exchanges an iteration.
       exchange_factor: L = round(exchange_factor D bs) (0.6, as DMO).
@@ -63,10 +60,6 @@ class Config:
       cooling: alpha, T_t = T0 alpha^t (0.99).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     babysitters: int = 3
     exchange_factor: float = 0.6
     peep: float = 2.0
@@ -74,8 +67,6 @@ class Config:
     cooling: float = 0.99
 
     def __post_init__(self):
-        if not configs.concrete(self, _LEAVES):
-            return
         configs.check_config(self, positive=("peep", "t0", "exchange_factor"),
                              unit=("cooling",))
         if not isinstance(self.babysitters, int) or self.babysitters < 0:
@@ -90,8 +81,7 @@ class Config:
         return self.pop_size - self.babysitters
 
 
-_LEAVES = ("exchange_factor", "peep", "t0", "cooling")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
@@ -99,12 +89,10 @@ class State(NamedTuple):
     fitness: jax.Array  # (n,)
     counters: jax.Array  # (n,) failed trials since the member last improved
     mound_mean: jax.Array  # () mean sleeping mound of the previous iteration (Eq. 5)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     temperature: jax.Array
     accepted_worse: jax.Array  # worse candidates accepted by the Metropolis rule
     exchanged: jax.Array
@@ -214,27 +202,20 @@ def step(state: State, key: jax.Array, problem, config: Config):
     x, f, counters, exchanged, tracker = _exchange(k[6], x, f, counters, problem, config,
                                                    tracker)
     state = State(x, f, counters, mound_mean, tracker)
-    return state, Info(tracker.total, tracker.best_fitness, temp, worse1 + worse2 + worse3,
-                       exchanged)
+    return state, Info(temp, worse1 + worse2 + worse3, exchanged)
 
 
-def evals_per_run(config: Config, dim: int) -> int:
-    """Evaluations of a run under `max_iters`, the exchanges aside: n at init, then
-    3n an iteration."""
-    return config.n_foragers * (1 + 3 * config.max_iters)
+def init_evals(config: Config, dim: int) -> int:
+    """n = N - bs foragers."""
+    return config.n_foragers
 
 
-DATA_DEPENDENT_PHASES = ("babysitter",)
+def evals_per_iteration(config: Config, dim: int) -> int:
+    """3n: foraging, scouts and the relocation, a trial each per forager."""
+    return 3 * config.n_foragers
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.n_foragers, 3 * config.n_foragers)
+DATA_DEPENDENT_PHASES = ("babysitter",)  # the exchanges the counters trigger
 
 
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.n_foragers)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

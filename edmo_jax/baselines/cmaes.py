@@ -54,9 +54,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from edmo_jax.core import accounting, bounds, configs, loop
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
+from edmo_jax.core import accounting, bounds, configs, contract, loop
 
 PHASES = ("init", "generation")
 INIT, GENERATION = range(len(PHASES))
@@ -68,32 +66,26 @@ def default_pop_size(dim: int) -> int:
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """CMA-ES settings.
 
     Attributes:
       pop_size: lambda, offspring per generation (>= 2).
-      max_iters, max_evals: the budget, as `edmo.Config` (`init` is one generation).
+      max_iters, max_evals: `init` is one generation.
       boundary: "clip", "reflect" or "random" (`edmo_jax.core.bounds`), applied to the
         samples before they are evaluated (see the module docstring).
       sigma0: initial step size in unit-box coordinates (0.3: 0.3 (ub - lb)).
       active: use the negative weights of the tutorial (active CMA, True).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     sigma0: float = 0.3
     active: bool = True
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("sigma0",), min_pop=2)
+        configs.check_config(self, positive=("sigma0",), min_pop=2)
 
 
-_LEAVES = ("sigma0",)
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class Params(NamedTuple):
@@ -141,12 +133,10 @@ class State(NamedTuple):
     p_sigma: jax.Array  # (D,)
     p_c: jax.Array  # (D,)
     generation: jax.Array  # () updates made
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     sigma: jax.Array
     h_sigma: jax.Array
 
@@ -215,7 +205,7 @@ def _generation(state: State, key, problem, config: Config, phase: int):
                 state.mean), keep(sigma_new, sigma), keep(cov_new, cov),
                 keep(p_sigma, state.p_sigma), keep(p_c, state.p_c), keep(g, state.generation),
                 tracker)
-    return new, Info(tracker.total, tracker.best_fitness, new.sigma, h_sigma)
+    return new, Info(new.sigma, h_sigma)
 
 
 def _start(mean, x, f, tracker, config: Config) -> State:
@@ -254,14 +244,8 @@ def step(state: State, key: jax.Array, problem, config: Config):
     return _generation(state, key, problem, config, GENERATION)
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
+init_evals = contract.pop_size  # init is one generation of N
+evals_per_iteration = contract.pop_size  # and so is every iteration
 
 
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -20,10 +20,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop, selection
+from edmo_jax.core import accounting, configs, contract, loop, selection
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "generation")
 INIT, GENERATION = range(len(PHASES))
@@ -31,44 +29,35 @@ BOUNDARIES = ("clip", "reflect", "random", _common.MIDPOINT)
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """DE/rand/1/bin settings.
 
     Attributes:
       pop_size: NP (>= 4: three distinct partners besides the target).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip", "reflect", "random" (`edmo_jax.core.bounds`) or "midpoint"
         (half-way between the bound and the target).
       f: the differential weight F (0.5).
       cr: the crossover rate CR (0.9).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     f: float = 0.5
     cr: float = 0.9
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("f",), unit=("cr",), min_pop=4,
-                                 boundaries=BOUNDARIES)
+        configs.check_config(self, positive=("f",), unit=("cr",), min_pop=4,
+                             boundaries=BOUNDARIES)
 
 
-_LEAVES = ("f", "cr")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
     population: jax.Array  # (n, D)
     fitness: jax.Array  # (n,)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     accepted: jax.Array  # trials that replaced their target
 
 
@@ -93,17 +82,11 @@ def step(state: State, key: jax.Array, problem, config: Config):
     u = _common.repair(u, x, problem, config.boundary, k_fix)
     f_u, tracker = accounting.evaluate(problem, state.tracker, u, GENERATION, config.max_evals)
     x, f, accept = selection.greedy(x, f, u, f_u)
-    return State(x, f, tracker), Info(tracker.total, tracker.best_fitness, jnp.sum(accept))
+    return State(x, f, tracker), Info(jnp.sum(accept))
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N an iteration
 
 
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -30,9 +30,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from edmo_jax.core import accounting, bounds, configs, loop
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
+from edmo_jax.core import accounting, bounds, configs, contract, loop
 
 PHASES = ("init", "gradient", "value")
 INIT, GRADIENT, VALUE = range(len(PHASES))
@@ -42,12 +40,11 @@ OPTIMIZERS = ("adam", "adamw", "adamax", "nadam", "radam", "amsgrad", "adabelief
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """Projected gradient descent settings.
 
     Attributes:
       pop_size: number of independent starts.
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: the projection, "clip" (default), "reflect" or "random".
       optimizer: name of an optax optimizer with a `learning_rate` argument.
       learning_rate: initial learning rate, a fraction of (ub - lb) (0.01).
@@ -55,39 +52,31 @@ class Config:
       final_lr: the cosine schedule's final fraction of the learning rate (1e-3).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     optimizer: str = "adam"
     learning_rate: float = 0.01
     schedule: str = "cosine"
     final_lr: float = 1e-3
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("learning_rate",), unit=("final_lr",))
-            if self.optimizer not in OPTIMIZERS:
-                raise ValueError(f"unknown optimizer {self.optimizer!r}; "
-                                 f"valid: {list(OPTIMIZERS)}")
-            if self.schedule not in SCHEDULES:
-                raise ValueError(f"unknown schedule {self.schedule!r}; valid: {list(SCHEDULES)}")
+        configs.check_config(self, positive=("learning_rate",), unit=("final_lr",))
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"unknown optimizer {self.optimizer!r}; "
+                             f"valid: {list(OPTIMIZERS)}")
+        if self.schedule not in SCHEDULES:
+            raise ValueError(f"unknown schedule {self.schedule!r}; valid: {list(SCHEDULES)}")
 
 
-_LEAVES = ("learning_rate", "final_lr")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
     population: jax.Array  # (n, D) current points
     fitness: jax.Array  # (n,)
     opt_state: Any  # the optimizer's state, batched over the starts
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     moved: jax.Array  # starts that took their step
 
 
@@ -137,19 +126,28 @@ def step(state: State, key: jax.Array, problem, config: Config):
     opt_state = jax.tree_util.tree_map(
         lambda new, old: jnp.where(jnp.reshape(allowed, (-1,) + (1,) * (new.ndim - 1)),
                                    new, old), opt_state, state.opt_state)
-    return State(x, f, opt_state, tracker), Info(tracker.total, tracker.best_fitness,
-                                                 jnp.sum(moved))
+    return State(x, f, opt_state, tracker), Info(jnp.sum(moved))
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, 2 * config.pop_size)
+init_evals = contract.pop_size  # N evaluations at init
+
+
+def evals_per_iteration(config: Config, dim: int) -> int:
+    """2N: each start's value with its gradient, and at its step."""
+    return 2 * config.pop_size
+
+
+# the learning-rate schedule's horizon
+n_iterations = contract.generic_n_iterations(init_evals, evals_per_iteration)
+_generic_validate = contract.generic_validate(Config, init_evals)
 
 
 def validate(problem, config: Config) -> None:
-    configs.validate(problem, config, Config, config.pop_size)
+    """The generic host checks, and a differentiable problem."""
+    _generic_validate(problem, config)
     if not problem.differentiable:
         raise ValueError(f"the gradient baseline needs a differentiable problem; "
                          f"{problem.name} is not")
 
 
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -27,10 +27,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop
+from edmo_jax.core import accounting, configs, contract, loop
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "move")
 INIT, MOVE = range(len(PHASES))
@@ -38,12 +36,11 @@ EPS = 2.0 ** -52
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """GSA settings.
 
     Attributes:
       pop_size: N agents.
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip", "reflect" or "random" (`edmo_jax.core.bounds`).
       g0: initial gravitational constant G0 (100).
       alpha: decay rate of G (20).
@@ -51,35 +48,27 @@ class Config:
         (the paper). The authors' code uses 2 %.
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     g0: float = 100.0
     alpha: float = 20.0
     final_kbest: float = 0.0
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("g0",), unit=("final_kbest",))
-            if not self.alpha >= 0:
-                raise ValueError(f"gsa: alpha must be >= 0, got {self.alpha!r}")
+        configs.check_config(self, positive=("g0",), unit=("final_kbest",))
+        if not self.alpha >= 0:
+            raise ValueError(f"gsa: alpha must be >= 0, got {self.alpha!r}")
 
 
-_LEAVES = ("g0", "alpha", "final_kbest")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
     population: jax.Array  # (n, D)
     fitness: jax.Array  # (n,)
     velocity: jax.Array  # (n, D)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     kbest: jax.Array
     g: jax.Array
 
@@ -124,17 +113,11 @@ def step(state: State, key: jax.Array, problem, config: Config):
     v = jax.random.uniform(k_vel, x.shape, x.dtype) * v + a
     x = _common.repair(x + v, x, problem, config.boundary, k_fix)
     f, tracker = accounting.evaluate(problem, state.tracker, x, MOVE, config.max_evals)
-    return State(x, f, v, tracker), Info(tracker.total, tracker.best_fitness, kbest, g)
+    return State(x, f, v, tracker), Info(kbest, g)
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N an iteration
 
 
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -58,10 +58,8 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.special import gamma as gamma_fn, gammaln
 
-from edmo_jax.core import accounting, configs, loop
+from edmo_jax.core import accounting, configs, contract, loop
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "move")
 INIT, MOVE = range(len(PHASES))
@@ -70,12 +68,11 @@ EPS = 2.220446049250313e-16  # MATLAB's eps, as the code adds it
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """GWCA settings.
 
     Attributes:
       pop_size: N (50).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip" (as the code), "reflect" or "random".
       gamma_shape, gamma_scale: P, Q of the Gamma density (9, 6).
       tension: T_w, the engineer's driving term (8.3).
@@ -86,10 +83,6 @@ class Config:
       reference_defects: reproduce `GWCA.m` (see the module docstring).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     gamma_shape: float = 9.0
     gamma_scale: float = 6.0
     tension: float = 8.3
@@ -101,21 +94,20 @@ class Config:
     reference_defects: bool = False
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("gamma_shape", "gamma_scale", "mass", "c_min"),
-                                 min_pop=4)
-            if not self.c_max >= self.c_min:
-                raise ValueError(f"gwca: need c_max >= c_min, got {self.c_max}, {self.c_min}")
-            if not 0 <= self.eliminated < 1:
-                raise ValueError(f"gwca: eliminated must be in [0, 1), got {self.eliminated!r}")
+        configs.check_config(self, positive=("gamma_shape", "gamma_scale", "mass", "c_min"),
+                             min_pop=4)
+        if not self.c_max >= self.c_min:
+            raise ValueError(f"gwca: need c_max >= c_min, got {self.c_max}, {self.c_min}")
+        if not 0 <= self.eliminated < 1:
+            raise ValueError(f"gwca: eliminated must be in [0, 1), got {self.eliminated!r}")
 
     @property
     def n_eliminated(self) -> int:
         return int(math.ceil(self.pop_size * self.eliminated))
 
 
-_LEAVES = ("gamma_shape", "gamma_scale", "tension", "mass", "gravity", "c_max", "c_min")
-configs.register(Config, _LEAVES)
+# eliminated is static: the number of agents restarted, ceil(N * eliminated), is a shape
+configs.register(Config, static=("eliminated",))
 
 
 class State(NamedTuple):
@@ -125,12 +117,10 @@ class State(NamedTuple):
     pbest_f: jax.Array  # (N,)
     leaders_x: jax.Array  # (3, D) W1, W2, W3
     leaders_f: jax.Array  # (3,)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     roles: jax.Array  # (3,) how many engineers, soldiers, labourers
 
 
@@ -215,10 +205,9 @@ def init(key: jax.Array, problem, config: Config,
          population: Optional[jax.Array] = None) -> State:
     """The initial state; `population` (None: drawn as the algorithm draws) is a warm
     start, checked by `loop.given_population` and evaluated in the init phase."""
-    x = (logistic_population(key, problem, config.pop_size, config.reference_defects)
-         if population is None else loop.given_population(problem, population, config.pop_size))
-    tracker = accounting.new_tracker(len(PHASES), problem.dim, x.dtype)
-    f, tracker = accounting.evaluate(problem, tracker, x, INIT, config.max_evals)
+    x, f, tracker = _common.drawn_population(
+        lambda: logistic_population(key, problem, config.pop_size, config.reference_defects),
+        problem, config, len(PHASES), INIT, population)
     if config.reference_defects:
         start = (jnp.zeros((3, problem.dim), x.dtype), jnp.full((3,), jnp.inf, x.dtype))
         (wx, wf), _ = jax.lax.scan(lambda w, xf: (reference_leaders(*w, *xf), None), start,
@@ -265,7 +254,7 @@ def step(state: State, key: jax.Array, problem, config: Config):
                                jnp.concatenate([state.leaders_f, f]))
     roles = jnp.sum(draws[0][:, None] == jnp.arange(3)[None, :], axis=0)
     return (State(x, f, pbest_x, pbest_f, wx, wf, tracker),
-            Info(tracker.total, tracker.best_fitness, roles))
+            Info(roles))
 
 
 def _sequential(state, x, draws, key, t, tau, problem, config):
@@ -295,19 +284,8 @@ def _sequential(state, x, draws, key, t, tau, problem, config):
                           tracker=tracker), x, f
 
 
-def total_evals(config) -> int:
-    total = config.pop_size * (1 + config.max_iters)
-    return total if config.max_evals is None else config.max_evals
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N an iteration
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
-
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

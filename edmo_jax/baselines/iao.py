@@ -47,10 +47,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop, selection
+from edmo_jax.core import accounting, configs, contract, loop, selection
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "collection", "filtering", "organisation", "reevaluation")
 INIT, COLLECTION, FILTERING, ORGANISATION, REEVALUATION = range(len(PHASES))
@@ -58,43 +56,32 @@ CHAOS_SCALE_MATLAB = 1e4  # the reference's acos(rand * 10^4)
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """IAO settings (the algorithm has no tuned constants).
 
     Attributes:
       pop_size: N (at least 2: r3 != r4).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip" (default and the reference), "reflect" or "random".
       matlab_defects: the reference's z = 1e4 u and its re-evaluation of every
         agent each iteration (module docstring).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     matlab_defects: bool = False
 
     def __post_init__(self):
         configs.check_config(self, min_pop=2)
 
-    @property
-    def evals_per_iteration(self) -> int:
-        return (4 if self.matlab_defects else 3) * self.pop_size
 
-
-configs.register(Config, ())
+configs.register(Config)
 
 
 class State(NamedTuple):
     population: jax.Array  # (N, D)
     fitness: jax.Array  # (N,)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     mean_phi: jax.Array
 
 
@@ -174,29 +161,24 @@ def step(state: State, key: jax.Array, problem, config: Config):
     # 3. Analysis and organisation (Eq. 7).
     cand = organise(x, tracker.best_position, phi, lam, u[:, 10:14])
     x, f, tracker = _evaluate_greedy(cand, x, f, tracker, ORGANISATION, problem, config, k3)
-    return State(x, f, tracker), Info(tracker.total, tracker.best_fitness, jnp.mean(phi))
+    return State(x, f, tracker), Info(jnp.mean(phi))
+
+
+init_evals = contract.pop_size  # N evaluations at init
+
+
+def evals_per_iteration(config: Config, dim: int) -> int:
+    """3N: one a phase; 4N with `matlab_defects` (the re-evaluation)."""
+    return (4 if config.matlab_defects else 3) * config.pop_size
 
 
 def evals_per_run(config: Config, dim: int) -> int:
-    """Evaluations of a run under `max_iters`: N at init, then 3N an iteration (4N, less
-    the first re-evaluation, with `matlab_defects`: 4 N T, as the reference)."""
-    n = config.pop_size
-    if config.matlab_defects:
-        return 4 * n * config.max_iters
-    return n + 3 * n * config.max_iters
+    """Evaluations of a run: N, then `evals_per_iteration` an iteration, less the
+    first iteration's re-evaluation with `matlab_defects` (4 N T under `max_iters`,
+    as the reference's), within `max_evals`."""
+    n, per = config.pop_size, evals_per_iteration(config, dim)
+    total = n + loop.n_iterations(config, n, per) * per - (n if config.matlab_defects else 0)
+    return total if config.max_evals is None else min(total, config.max_evals)
 
 
-DATA_DEPENDENT_PHASES = ()
-
-
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.evals_per_iteration)
-
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -38,32 +38,25 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop
+from edmo_jax.core import accounting, configs, contract, loop
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "move")
 INIT, MOVE = range(len(PHASES))
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """IPO settings.
 
     Attributes:
       pop_size: N, the balls (50).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip" (as `IPO.m`), "reflect" or "random".
       c1, c2: the sigmoid heights of k1 and k2 (0.7184, 2.7613; EDMO Table 3).
       shift1, shift2, scale1, scale2: the sigmoids' centres and slopes, in
         iterations (72.4684, 188.5077, 0.035, 0.8245; `initialization.m`).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     c1: float = 0.7184
     c2: float = 2.7613
     shift1: float = 72.4684
@@ -72,12 +65,10 @@ class Config:
     scale2: float = 0.8245
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("c1", "c2", "scale1", "scale2"), min_pop=2)
+        configs.check_config(self, positive=("c1", "c2", "scale1", "scale2"), min_pop=2)
 
 
-_LEAVES = ("c1", "c2", "shift1", "shift2", "scale1", "scale2")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
@@ -85,12 +76,10 @@ class State(NamedTuple):
     fitness: jax.Array  # (N,) their heights
     best_x: jax.Array  # (D,) the best ball of all iterations
     best_f: jax.Array  # ()
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     k1: jax.Array
     k2: jax.Array
 
@@ -135,22 +124,11 @@ def step(state: State, key: jax.Array, problem, config: Config):
     best_x = jnp.where(better, x[i], state.best_x)
     best_f = jnp.where(better, f[i], state.best_f)
     return (State(x, f, best_x, best_f, tracker),
-            Info(tracker.total, tracker.best_fitness, k1, k2))
+            Info(k1, k2))
 
 
-def total_evals(config) -> int:
-    total = config.pop_size * (1 + config.max_iters)
-    return total if config.max_evals is None else config.max_evals
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N an iteration
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
-
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

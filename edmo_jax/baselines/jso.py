@@ -50,10 +50,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from edmo_jax.core import accounting, configs, loop
+from edmo_jax.core import accounting, configs, contract
 from edmo_jax.baselines import _common, lshade
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = lshade.PHASES
 INIT, GENERATION = lshade.INIT, lshade.GENERATION
@@ -62,13 +60,11 @@ FIXED_MU = 0.9  # the last memory slot always proposes mu_F = mu_CR = 0.9
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """jSO settings.
 
     Attributes:
       pop_size: N_init (jSO: round(25 ln(D) sqrt(D)), `cec_config`).
-      max_iters, max_evals: the budget, as `edmo.Config`; the CEC protocol is
-        max_evals = 10000 D.
       boundary: "clip", "reflect", "random" or "midpoint" (the authors').
       memory_size: H, the last slot being the fixed 0.9 (5).
       archive_rate: |A| = round(archive_rate N) (1.0).
@@ -77,10 +73,6 @@ class Config:
       init_memory_f, init_memory_cr: the memories' initial values (0.3, 0.8).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     memory_size: int = 5
     archive_rate: float = 1.0
     p_best: float = 0.25
@@ -89,17 +81,16 @@ class Config:
     init_memory_cr: float = 0.8
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            lshade.check(self)
-            if self.memory_size < 2:
-                raise ValueError(f"jso: memory_size must be >= 2 (the last slot is fixed), "
-                                 f"got {self.memory_size}")
-            configs.check_config(self, positive=("init_memory_f",), unit=("init_memory_cr",),
-                                 min_pop=4, boundaries=lshade.BOUNDARIES)
+        lshade.check(self)
+        if self.memory_size < 2:
+            raise ValueError(f"jso: memory_size must be >= 2 (the last slot is fixed), "
+                             f"got {self.memory_size}")
+        configs.check_config(self, positive=("init_memory_f",), unit=("init_memory_cr",),
+                             min_pop=4, boundaries=lshade.BOUNDARIES)
 
 
-_LEAVES = ("p_best", "init_memory_f", "init_memory_cr")
-configs.register(Config, _LEAVES)
+# archive_rate is static: the archive's capacity, round(archive_rate * N), is a shape
+configs.register(Config, static=("archive_rate",))
 
 
 def default_pop_size(dim: int) -> int:
@@ -112,10 +103,6 @@ def cec_config(dim: int, **overrides) -> Config:
     MAX_NFE = 10000 D, midpoint bound handling."""
     return Config(**{**dict(pop_size=default_pop_size(dim), max_iters=1,
                             max_evals=10000 * dim, boundary=_common.MIDPOINT), **overrides})
-
-
-def total_evals(config) -> int:
-    return lshade.total_evals(config)
 
 
 def pbest_schedule(config):
@@ -207,17 +194,11 @@ def step(state: State, key: jax.Array, problem, config: Config):
     x_new, f_new = lshade.sort_population(x_new, f_new, active)
     x_new, f_new = lshade.sort_population(x_new, f_new, jnp.arange(n) < nxt)
     new = State(x_new, f_new, nxt, archive, arc_n, m_cr, m_f, pos, tracker)
-    return new, Info(tracker.total, tracker.best_fitness, nxt, arc_n, jnp.sum(improved))
+    return new, Info(nxt, arc_n, jnp.sum(improved))
 
 
-def n_iterations(problem, config) -> int:
-    return lshade.n_iterations(problem, config)
+# L-SHADE's population schedule, and so its counts
+init_evals, evals_per_iteration = lshade.init_evals, lshade.evals_per_iteration
+n_iterations, evals_per_run = lshade.n_iterations, lshade.evals_per_run
 
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

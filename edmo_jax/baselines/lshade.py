@@ -44,10 +44,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from edmo_jax.core import accounting, configs, loop, selection
+from edmo_jax.core import accounting, configs, contract, loop, selection
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "generation")
 INIT, GENERATION = range(len(PHASES))
@@ -58,13 +56,11 @@ TANABE_FUKUNAGA = dict(archive_rate=2.6, memory_size=6, p_best=0.11, min_pop_siz
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """L-SHADE settings.
 
     Attributes:
       pop_size: N_init (Tanabe & Fukunaga: 18 D).
-      max_iters, max_evals: the budget, as `edmo.Config`; the CEC protocol is
-        max_evals = 10000 D.
       boundary: "clip", "reflect", "random" or "midpoint" (the original).
       memory_size: H (5, EDMO Table 3; 6 in the original).
       archive_rate: r_arc, |A| = round(r_arc N) (1.4, EDMO Table 3; 2.6 original).
@@ -72,22 +68,17 @@ class Config:
       min_pop_size: N_min (4).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     memory_size: int = 5
     archive_rate: float = 1.4
     p_best: float = 0.11
     min_pop_size: int = 4
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            check(self)
+        check(self)
 
 
-_LEAVES = ("p_best",)
-configs.register(Config, _LEAVES)
+# archive_rate is static: the archive's capacity, round(archive_rate * N), is a shape
+configs.register(Config, static=("archive_rate",))
 
 
 def check(config) -> None:
@@ -132,8 +123,9 @@ def population_sizes(config) -> np.ndarray:
     return np.asarray(sizes, np.int32)
 
 
-def total_evals(config) -> int:
-    """Evaluations of a whole run (initial population included)."""
+def evals_per_run(config, dim: int) -> int:
+    """Evaluations of a whole run (initial population included), from the schedule
+    (any `dim`: the schedule does not depend on it)."""
     sizes = population_sizes(config)
     total = int(sizes[0] + sizes[:-1].sum())
     return min(total, config.max_evals) if config.max_evals is not None else total
@@ -152,12 +144,10 @@ class State(NamedTuple):
     memory_cr: jax.Array  # (H,)
     memory_f: jax.Array  # (H,)
     memory_pos: jax.Array  # () k
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     size: jax.Array
     archive_size: jax.Array
     successes: jax.Array
@@ -311,17 +301,20 @@ def step(state: State, key: jax.Array, problem, config: Config):
     x_new, f_new = sort_population(x_new, f_new, active)
     x_new, f_new = sort_population(x_new, f_new, jnp.arange(n) < nxt)
     new = State(x_new, f_new, nxt, archive, arc_n, m_cr, m_f, pos, tracker)
-    return new, Info(tracker.total, tracker.best_fitness, nxt, arc_n, jnp.sum(improved))
+    return new, Info(nxt, arc_n, jnp.sum(improved))
+
+
+init_evals = contract.pop_size  # N_init evaluations at init
+
+
+def evals_per_iteration(config, dim: int) -> int:
+    """N_min: the fewest a generation makes (the population shrinks to it)."""
+    return config.min_pop_size
 
 
 def n_iterations(problem, config) -> int:
+    """The generations of the population schedule (`population_sizes`)."""
     return len(population_sizes(config)) - 1
 
 
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

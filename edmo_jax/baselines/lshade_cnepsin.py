@@ -42,10 +42,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop
+from edmo_jax.core import accounting, configs, contract
 from edmo_jax.baselines import _common, lshade
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = lshade.PHASES
 INIT, GENERATION = lshade.INIT, lshade.GENERATION
@@ -55,7 +53,7 @@ AWAD = dict(archive_rate=1.4, memory_size=5, p_best=0.11, min_pop_size=4,
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """LSHADE-cnEpSin settings (the L-SHADE fields, then its own).
 
     Attributes:
@@ -67,10 +65,6 @@ class Config:
       ps: neighbourhood size as a fraction of the population (0.5).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     memory_size: int = 5
     archive_rate: float = 1.4
     p_best: float = 0.11
@@ -81,17 +75,16 @@ class Config:
     ps: float = 0.5
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            lshade.check(self)
-            configs.check_config(self, positive=("freq", "ps"), unit=("pc", "ps"), min_pop=4,
-                                 boundaries=lshade.BOUNDARIES)
-            if not isinstance(self.learning_period, int) or self.learning_period < 1:
-                raise ValueError(f"learning_period must be an int >= 1, "
-                                 f"got {self.learning_period!r}")
+        lshade.check(self)
+        configs.check_config(self, positive=("freq", "ps"), unit=("pc", "ps"), min_pop=4,
+                             boundaries=lshade.BOUNDARIES)
+        if not isinstance(self.learning_period, int) or self.learning_period < 1:
+            raise ValueError(f"learning_period must be an int >= 1, "
+                             f"got {self.learning_period!r}")
 
 
-_LEAVES = ("p_best", "freq", "pc", "ps")
-configs.register(Config, _LEAVES)
+# archive_rate is static: the archive's capacity, round(archive_rate * N), is a shape
+configs.register(Config, static=("archive_rate",))
 
 
 def cec_config(dim: int, **overrides) -> Config:
@@ -112,12 +105,10 @@ class State(NamedTuple):
     memory_pos: jax.Array
     success: jax.Array  # (LP, 2) ns_k of the last LP generations
     failure: jax.Array  # (LP, 2) nf_k
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     size: jax.Array
     schedule: jax.Array  # 0: L-SHADE's F, 1 or 2: the sinusoidal schedule used
     rotated: jax.Array  # the covariance-matrix crossover was used
@@ -205,17 +196,11 @@ def step(state: State, key: jax.Array, problem, config: Config):
     x_new, f_new = lshade.sort_population(x_new, f_new, jnp.arange(n) < nxt)
     new = State(x_new, f_new, nxt, archive, arc_n, m_cr, m_f, m_freq, pos, success, failure,
                 tracker)
-    return new, Info(tracker.total, tracker.best_fitness, nxt, schedule, rotated, n_ok)
+    return new, Info(nxt, schedule, rotated, n_ok)
 
 
-def n_iterations(problem, config) -> int:
-    return lshade.n_iterations(problem, config)
+# L-SHADE's population schedule, and so its counts (G_max is its generations)
+init_evals, evals_per_iteration = lshade.init_evals, lshade.evals_per_iteration
+n_iterations, evals_per_run = lshade.n_iterations, lshade.evals_per_run
 
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -66,10 +66,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop
+from edmo_jax.core import accounting, configs, contract, loop
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "move", "mutation", "local_search")
 INIT, MOVE, MUTATION, LOCAL_SEARCH = range(len(PHASES))
@@ -77,12 +75,11 @@ EPS = 2.220446049250313e-16  # MATLAB's eps, as the code adds it to f_1 - f_N
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """MSMA settings.
 
     Attributes:
       pop_size: N (50).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip" (as the code), "reflect" or "random".
       z: probability of the DE/rand/1 move (0.03).
       local_epochs: E, the trials after which the local search may end (100).
@@ -92,10 +89,6 @@ class Config:
       reference_defects: reproduce `MSMA.m`'s evaluations and diagonal mutation.
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     z: float = 0.03
     local_epochs: int = 100
     local_successes: int = 10
@@ -104,16 +97,14 @@ class Config:
     reference_defects: bool = False
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, unit=("z",), min_pop=4)
-            for name in ("local_epochs", "local_successes", "local_period", "local_max_evals"):
-                v = getattr(self, name)
-                if not isinstance(v, int) or v < 1:
-                    raise ValueError(f"msma: {name} must be an int >= 1, got {v!r}")
+        configs.check_config(self, unit=("z",), min_pop=4)
+        for name in ("local_epochs", "local_successes", "local_period", "local_max_evals"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise ValueError(f"msma: {name} must be an int >= 1, got {v!r}")
 
 
-_LEAVES = ("z",)
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
@@ -121,12 +112,10 @@ class State(NamedTuple):
     fitness: jax.Array  # (N,)
     best_x: jax.Array  # (D,) GB
     best_f: jax.Array  # ()
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     mutations: jax.Array
     local_evals: jax.Array
 
@@ -191,7 +180,7 @@ class _Search(NamedTuple):
     successes: jax.Array  # `n`, in the current round
     count: jax.Array  # evaluations made
     done: jax.Array
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 def local_search(key, x0, f0, tracker, problem, config, start):
@@ -291,23 +280,14 @@ def step(state: State, key: jax.Array, problem, config: Config):
     best_x = jnp.where(improved, ls_x, best_x)
     best_f = jnp.where(improved, ls_f, best_f)
     return (State(x_new, f_new, best_x, best_f, tracker),
-            Info(tracker.total, tracker.best_fitness, jnp.sum(mutate), ls_count))
+            Info(jnp.sum(mutate), ls_count))
 
 
-def total_evals(config) -> Optional[int]:
-    """None: the count is random (mutations, local searches); under `max_evals` it
-    is the budget exactly."""
-    return config.max_evals
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N moves an iteration
+# The adaptive mutations and the local searches spend what the draws and the
+# search decide.
+DATA_DEPENDENT_PHASES = ("mutation", "local_search")
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
-
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

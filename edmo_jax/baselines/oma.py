@@ -44,10 +44,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, bounds, configs, loop
+from edmo_jax.core import accounting, bounds, configs, contract
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "objective", "eyepiece")
 INIT, OBJECTIVE, EYEPIECE = range(len(PHASES))
@@ -57,44 +55,35 @@ REFERENCE = dict(reference_defects=True, boundary=WRAP)
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """OMA settings.
 
     Attributes:
       pop_size: NP, the target objects (50).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip", "reflect", "random" or "wrap" (the code's).
       objective_mag, eyepiece_mag: m_o, m_e (1.40, 0.55).
       reference_defects: reproduce `OMA.m`'s objective-lens step and logistic map.
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     objective_mag: float = 1.40
     eyepiece_mag: float = 0.55
     reference_defects: bool = False
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("objective_mag", "eyepiece_mag"), min_pop=2,
-                                 boundaries=BOUNDARIES)
+        configs.check_config(self, positive=("objective_mag", "eyepiece_mag"), min_pop=2,
+                             boundaries=BOUNDARIES)
 
 
-_LEAVES = ("objective_mag", "eyepiece_mag")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
     population: jax.Array  # (N, D)
     fitness: jax.Array  # (N,)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     objective_accepted: jax.Array
     eyepiece_accepted: jax.Array
 
@@ -135,10 +124,9 @@ def init(key: jax.Array, problem, config: Config,
          population: Optional[jax.Array] = None) -> State:
     """The initial state; `population` (None: drawn as the algorithm draws) is a warm
     start, checked by `loop.given_population` and evaluated in the init phase."""
-    x = (logistic_population(key, problem, config.pop_size, config.reference_defects)
-         if population is None else loop.given_population(problem, population, config.pop_size))
-    tracker = accounting.new_tracker(len(PHASES), problem.dim, x.dtype)
-    f, tracker = accounting.evaluate(problem, tracker, x, INIT, config.max_evals)
+    x, f, tracker = _common.drawn_population(
+        lambda: logistic_population(key, problem, config.pop_size, config.reference_defects),
+        problem, config, len(PHASES), INIT, population)
     return State(x, f, tracker)
 
 
@@ -169,22 +157,15 @@ def step(state: State, key: jax.Array, problem, config: Config):
     f_cand, tracker = accounting.evaluate(problem, tracker, cand, EYEPIECE, config.max_evals)
     x, f, acc_e = _replace_strict(x, f, cand, f_cand)
     return (State(x, f, tracker),
-            Info(tracker.total, tracker.best_fitness, jnp.sum(acc_o), jnp.sum(acc_e)))
+            Info(jnp.sum(acc_o), jnp.sum(acc_e)))
 
 
-def total_evals(config) -> int:
-    total = config.pop_size * (1 + 2 * config.max_iters)
-    return total if config.max_evals is None else config.max_evals
+init_evals = contract.pop_size  # N evaluations at init
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, 2 * config.pop_size)
+def evals_per_iteration(config: Config, dim: int) -> int:
+    """2N: one evaluation per lens, per member."""
+    return 2 * config.pop_size
 
 
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -25,32 +25,25 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop, selection
+from edmo_jax.core import accounting, configs, contract, loop, selection
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "move")
 INIT, MOVE = range(len(PHASES))
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """PSO settings.
 
     Attributes:
       pop_size: swarm size.
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip", "reflect" or "random" (`edmo_jax.core.bounds`).
       w_max, w_min: inertia weight, linearly from w_max to w_min (0.9, 0.4).
       c1, c2: cognitive and social coefficients (2, 2).
       vmax_fraction: velocity clamp as a fraction of (ub - lb) (0.2).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     w_max: float = 0.9
     w_min: float = 0.4
     c1: float = 2.0
@@ -58,14 +51,12 @@ class Config:
     vmax_fraction: float = 0.2
 
     def __post_init__(self):
-        if configs.concrete(self, _LEAVES):
-            configs.check_config(self, positive=("c1", "c2", "vmax_fraction"))
-            if not 0 <= self.w_min <= self.w_max:
-                raise ValueError("pso: need 0 <= w_min <= w_max")
+        configs.check_config(self, positive=("c1", "c2", "vmax_fraction"))
+        if not 0 <= self.w_min <= self.w_max:
+            raise ValueError("pso: need 0 <= w_min <= w_max")
 
 
-_LEAVES = ("w_max", "w_min", "c1", "c2", "vmax_fraction")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
@@ -74,12 +65,10 @@ class State(NamedTuple):
     velocity: jax.Array  # (n, D)
     best_x: jax.Array  # (n, D) personal bests
     best_f: jax.Array  # (n,)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     inertia: jax.Array
 
 
@@ -106,17 +95,11 @@ def step(state: State, key: jax.Array, problem, config: Config):
     f, tracker = accounting.evaluate(problem, state.tracker, x, MOVE, config.max_evals)
     best_x, best_f, _ = selection.greedy(state.best_x, state.best_f, x, f)
     return (State(x, f, v, best_x, best_f, tracker),
-            Info(tracker.total, tracker.best_fitness, w))
+            Info(w))
 
 
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N an iteration
 
 
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -59,10 +59,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop
+from edmo_jax.core import accounting, configs, contract
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "migration")
 INIT, MIGRATION = range(len(PHASES))
@@ -72,12 +70,11 @@ STRATEGY_I, STRATEGY_II = 0, 1
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """QANA settings (EDMO Table 3: k, K, K2 = 10, 9, 50).
 
     Attributes:
       pop_size: N, a multiple of `flocks` with at least 2 agents a flock.
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip" (default, as every algorithm here), "reflect", "random" or
         "midpoint" (the reference: half-way between the bound and the parent).
       flocks: k, the number of flocks (10).
@@ -87,10 +84,6 @@ class Config:
       matlab_defects: reproduce the reference code's defects (module docstring).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     flocks: int = 10
     ltm_size: int = 9
     stm_size: int = 50
@@ -98,8 +91,6 @@ class Config:
     matlab_defects: bool = False
 
     def __post_init__(self):
-        if not configs.concrete(self, _LEAVES):
-            return
         configs.check_config(self, unit=("policy_share",), boundaries=BOUNDARIES)
         for name in ("flocks", "ltm_size", "stm_size"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
@@ -119,8 +110,7 @@ class Config:
         return min(self.stm_size, self.pop_size)
 
 
-_LEAVES = ("policy_share",)
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
@@ -134,12 +124,10 @@ class State(NamedTuple):
     stm: jax.Array  # (min(K2, N), D) short-term memory
     orientation: jax.Array  # (D,) the memory M_S of mean orientations
     memory_pos: jax.Array  # () next entry of M_S to overwrite
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     n_success: jax.Array  # children strictly better than their parent
     n_strategy_i: jax.Array  # flocks on DE/quantum/I for the next iteration
     mean_orientation: jax.Array  # mean of M_S
@@ -189,10 +177,8 @@ def init(key: jax.Array, problem, config: Config,
     """The initial state; `population` (None: drawn as the algorithm draws) is a warm
     start, checked by `loop.given_population` and evaluated in the init phase."""
     k_pop, k_policy = jax.random.split(key)
-    x = (initial_population(k_pop, problem, config) if population is None
-         else loop.given_population(problem, population, config.pop_size))
-    tracker = accounting.new_tracker(len(PHASES), problem.dim, x.dtype)
-    f, tracker = accounting.evaluate(problem, tracker, x, INIT, config.max_evals)
+    x, f, tracker = _common.drawn_population(lambda: initial_population(k_pop, problem, config),
+                                             problem, config, len(PHASES), INIT, population)
     n, d, k = config.pop_size, problem.dim, config.ltm_size
     ltm_x = jnp.zeros((n, k, d), x.dtype).at[:, 0].set(x)
     ltm_f = jnp.full((n, k), jnp.inf, x.dtype).at[:, 0].set(f)
@@ -374,26 +360,12 @@ def step(state: State, key: jax.Array, problem, config: Config):
     f = jnp.where(success, f_u, f)
     flocks = jnp.argsort(ua[:, 6]).reshape(n_flocks, config.flock_size)
     state = State(x, f, flocks, policy, ltm_x, ltm_f, ltm_size, stm, memory, pos, tracker)
-    return state, Info(tracker.total, tracker.best_fitness, jnp.sum(success),
+    return state, Info(jnp.sum(success),
                        jnp.sum(policy == STRATEGY_I), jnp.mean(memory))
 
 
-def evals_per_run(config: Config, dim: int) -> int:
-    """Evaluations of a run under `max_iters`: N at init, then N an iteration."""
-    return config.pop_size * (1 + config.max_iters)
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N an iteration
 
 
-DATA_DEPENDENT_PHASES = ()
-
-
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
-
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -63,10 +63,8 @@ from typing import NamedTuple, Optional
 import jax
 import jax.numpy as jnp
 
-from edmo_jax.core import accounting, configs, loop, selection
+from edmo_jax.core import accounting, configs, contract, loop, selection
 from edmo_jax.baselines import _common
-from edmo_jax.core.accounting import Tracker  # noqa: F401  (public)
-from edmo_jax.core.loop import Result  # noqa: F401  (public)
 
 PHASES = ("init", "separating", "flocks")
 INIT, SEPARATING, FLOCKS = range(len(PHASES))
@@ -79,12 +77,11 @@ C12 = math.sin(0.5) * 0.9  # sin(.5) angle(exp(1i 1.8/2)) and -sin(.5) angle(exp
 
 
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(configs.Base):
     """SMO settings (EDMO Table 3: k, lambda, mu = 10, 20, 0.5).
 
     Attributes:
       pop_size: N (at least `flocks` + 2).
-      max_iters, max_evals: the budget, as `edmo.Config`.
       boundary: "clip" (default), "reflect", "random" or "midpoint" (the reference).
       flocks: k, the number of flocks (10).
       dive_lambda, dive_mu: the inverse Gaussian of the quantum dive (20, 0.5; the
@@ -97,10 +94,6 @@ class Config:
         made Config keeps its `dive_mu` and `separation`).
     """
 
-    pop_size: int = 50
-    max_iters: int = 500
-    max_evals: Optional[int] = None
-    boundary: str = "clip"
     flocks: int = 10
     dive_lambda: float = 20.0
     dive_mu: Optional[float] = None
@@ -116,8 +109,6 @@ class Config:
         if self.separation not in SEPARATIONS:
             raise ValueError(f"smo: unknown separation {self.separation!r}; "
                              f"valid: {list(SEPARATIONS)}")
-        if not configs.concrete(self, _LEAVES):
-            return
         configs.check_config(self, positive=("dive_lambda", "dive_mu"),
                              boundaries=BOUNDARIES)
         if not isinstance(self.flocks, int) or self.flocks < 1:
@@ -127,20 +118,17 @@ class Config:
                              f"(2 separated, a representative a flock), got {self.pop_size}")
 
 
-_LEAVES = ("dive_lambda", "dive_mu")
-configs.register(Config, _LEAVES)
+configs.register(Config)
 
 
 class State(NamedTuple):
     population: jax.Array  # (N, D)
     fitness: jax.Array  # (N,)
     archive: jax.Array  # (rows, D) best starling of each iteration (PosConvergance)
-    tracker: Tracker
+    tracker: accounting.Tracker
 
 
 class Info(NamedTuple):
-    n_evals: jax.Array
-    best_fitness: jax.Array
     n_separated: jax.Array
     n_whirling: jax.Array  # starlings in whirling flocks
 
@@ -340,25 +328,13 @@ def step(state: State, key: jax.Array, problem, config: Config):
     x, f, _ = selection.greedy(x, f, cand, f_c)
     archive = archive.at[t - 1].set(x[jnp.argmin(f)])
     return (State(x, f, archive, tracker),
-            Info(tracker.total, tracker.best_fitness, jnp.sum(sep), n_whirl))
+            Info(jnp.sum(sep), n_whirl))
 
 
-def evals_per_run(config: Config, dim: int) -> int:
-    """Evaluations of a run under `max_iters`: N at init, then N an iteration."""
-    return config.pop_size * (1 + config.max_iters)
+init_evals = contract.pop_size  # N evaluations at init
+evals_per_iteration = contract.pop_size  # and N an iteration
+# the horizon of the separation rate and the archive's rows
+n_iterations = contract.generic_n_iterations(init_evals, evals_per_iteration)
 
 
-DATA_DEPENDENT_PHASES = ()
-
-
-def n_iterations(problem, config: Config) -> int:
-    return loop.n_iterations(config, config.pop_size, config.pop_size)
-
-
-
-def validate(problem, config: Config) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    configs.validate(problem, config, Config, config.pop_size)
-
-
-run, run_traced = loop.entry_points(init, step, n_iterations, validate, Config(), __name__)
+contract.complete(__name__)

@@ -1,8 +1,10 @@
 """Config plumbing shared by every algorithm: pytree registration and host checks.
 
-Every algorithm's `Config` is a frozen dataclass registered here: shape-determining
-fields (sizes, switches, names) are static metadata, float hyper-parameters are
-leaves so a sweep over them can vmap.
+Every algorithm's `Config` is a frozen dataclass registered here (a baseline's
+starts with `Base`, the budget and the boundary handling): its float fields are the
+leaves, so a sweep over a hyper-parameter can vmap; every other field (sizes,
+switches, names), and a float field registered as `static` (one a shape or a loop
+count is computed from), is static metadata.
 
 Checks cannot be skipped. `register` installs a type check, driven by the field
 annotations, that runs before the class's own `__post_init__` range checks
@@ -34,18 +36,39 @@ import json
 import re
 import types
 import typing
-from typing import Any, Dict, Iterable, Sequence
+from typing import Any, Dict, Iterable, Optional, Sequence
 
 import jax
 import numpy as np
 
 from edmo_jax.core import bounds
-from edmo_jax.core.loop import check_counts_fit, check_problem
+from edmo_jax.core.loop import check_counts_fit
 
 # The budget fields every Config has; a sweep sets them from its Budget.
 BUDGET_FIELDS = ("pop_size", "max_iters", "max_evals")
 TRUE_WORDS = ("true", "yes", "1")
 FALSE_WORDS = ("false", "no", "0")
+
+
+@dataclasses.dataclass(frozen=True)
+class Base:
+    """The fields a baseline's Config starts with (`class Config(configs.Base)`, a
+    frozen dataclass too): the budget and the boundary handling. Its own checks call
+    `check_config`, which checks these.
+
+    Attributes:
+      pop_size: N, the population (each Config says what it counts).
+      max_iters: T, the iterations of a run without `max_evals`.
+      max_evals: None, or the evaluation budget: the run stops exactly there (the
+        CEC protocol: 10000 D).
+      boundary: the boundary handling, "clip", "reflect" or "random"
+        (`edmo_jax.core.bounds`; each Config names any it adds).
+    """
+
+    pop_size: int = 50
+    max_iters: int = 500
+    max_evals: Optional[int] = None
+    boundary: str = "clip"
 
 
 def validate_budget(config) -> None:
@@ -237,20 +260,28 @@ def _register_pytree(cls, leaves: Sequence[str]) -> None:
     jax.tree_util.register_pytree_with_keys(cls, flatten_with_keys, unflatten, flatten)
 
 
-def register(cls, leaves: Sequence[str], infinite: Iterable[str] = ()):
-    """Register a frozen config dataclass as a pytree (`leaves` are data, the rest
-    static metadata) and install the type checks of the module docstring, run
-    before the class's own `__post_init__`. `infinite`: float fields that may be
+def register(cls, static: Iterable[str] = (), infinite: Iterable[str] = ()):
+    """Register a frozen config dataclass as a pytree and install the type checks of
+    the module docstring, run before the class's own `__post_init__`.
+
+    The leaves are the fields annotated `float` (or `Optional[float]`): the
+    hyper-parameters a sweep can vmap over. Every other field is static metadata,
+    and so is a float field named in `static`: one the program's shapes or loop
+    counts are computed from on the host. `infinite`: float fields that may be
     +/-inf."""
-    leaves, infinite = tuple(leaves), frozenset(infinite)
+    hints = typing.get_type_hints(cls)
+    types_ = {f.name: _field_type(cls, f.name, hints[f.name]) for f in dataclasses.fields(cls)}
+    floats = [name for name, t in types_.items() if t.base is float]
+    static, infinite = frozenset(static), frozenset(infinite)
+    for what, names in (("static", static), ("infinite", infinite)):
+        if names - set(floats):
+            raise TypeError(f"{cls.__qualname__}: {what} names {sorted(names - set(floats))}, "
+                            f"which are not float fields (the float fields: {floats})")
+    leaves = tuple(name for name in floats if name not in static)
     _register_pytree(cls, leaves)
     cls.replace = lambda self, **changes: dataclasses.replace(self, **changes)
-    hints = typing.get_type_hints(cls)
-    fields = {}
-    for f in dataclasses.fields(cls):
-        t = _field_type(cls, f.name, hints[f.name])
-        fields[f.name] = dataclasses.replace(t, leaf=f.name in leaves,
-                                             infinite=f.name in infinite)
+    fields = {name: dataclasses.replace(t, leaf=name in leaves, infinite=name in infinite)
+              for name, t in types_.items()}
     cls.__config_fields__ = fields
     own = cls.__dict__.get("__post_init__")
     if own is None:  # dataclass's __init__ calls __post_init__ only if it existed
@@ -321,11 +352,6 @@ def parse_option(cls, name: str, text: str):
     raise ValueError(f"{_where(cls)}: {name} must be {t.describe()}{valid}, got {s!r}")
 
 
-def concrete(config, leaves: Sequence[str]) -> bool:
-    """False when the config was rebuilt from traced leaves (already validated)."""
-    return all(isinstance(getattr(config, n), (int, float)) for n in leaves)
-
-
 def check_config(config, *, positive: Iterable[str] = (), unit: Iterable[str] = (),
                  min_pop: int = 1, boundaries: Sequence[str] = bounds.METHODS) -> None:
     """Host-side checks of a baseline's config: the budget (`validate_budget`),
@@ -343,14 +369,3 @@ def check_config(config, *, positive: Iterable[str] = (), unit: Iterable[str] = 
     for f in unit:
         if not 0 <= getattr(config, f) <= 1:
             raise ValueError(f"{name}: {f} must be in [0, 1], got {getattr(config, f)!r}")
-
-
-def validate(problem, config, config_cls, init_evals: int) -> None:
-    """Host-side checks of a (problem, config) pair, before anything is traced."""
-    if not isinstance(config, config_cls):
-        raise ValueError(f"expected a {config_cls.__module__}.Config, "
-                         f"got {type(config).__name__}")
-    check_problem(problem)
-    if config.max_evals is not None and config.max_evals < init_evals:
-        raise ValueError(f"max_evals={config.max_evals} is below the initial population "
-                         f"({init_evals} evaluations)")

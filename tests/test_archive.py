@@ -138,7 +138,7 @@ def test_readings_report_from_its_archive_is_the_one_from_the_cells(readings, tm
     root, part = readings
     files = report_files(part, "readings")
     assert sorted(files) == ["details.csv", "report.md", "runs.csv"]
-    assert b"wall time 1.4 min" in files["report.md"] and b"| EDMO | EDMO | " in files["report.md"]
+    assert b"wall time 1.4 min" in files["report.md"] and b"| EDMO | EDMO-guided | " in files["report.md"]
     # written from the cells directly (no archive file): the same bytes
     readings_study().write_report(ex.load(root), 10, tmp_path / "cells", 83.25,
                                   "python scripts/results/readings_study.py")

@@ -47,23 +47,25 @@ from edmo_jax.experiments import archive, report, stats, sweep as ex
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 OUT = ROOT / "docs" / "results" / "readings"
 REFERENCE = "EDMO-v0.1"
-DEFAULTS = "EDMO"  # the defaults chosen in issue 14; each single-reading variant changes one
+# The label of EDMO-guided's readings (the defaults when the study was run: its
+# archives call them "EDMO"); each single-reading variant changes one of them.
+DEFAULTS = "EDMO"
 
-# label -> algorithm spec; each variant of EDMO changes one reading of the
-# defaults (docs/algorithm.md, "The choice"), plus the combinations that matter:
-# the old readings with the issue's U(0, 1) factor, and the first choice of the
+# label -> algorithm spec; each variant changes one reading of EDMO-guided
+# (docs/algorithm.md, "The choice and its evidence"), plus the combinations that
+# matter: the old readings with the U(0, 1) factor, and the first choice of the
 # rule before its test (c) (gradient:literal, the literal gradient term).
 VARIANTS = {
     "EDMO-v0.1": "EDMO-v0.1",
-    "EDMO": "EDMO",
-    "gradient:literal": "EDMO[gradient_term=literal]",
-    "phi:positive": "EDMO[phototaxis_phi=positive]",
-    "phi:symmetric": "EDMO[phototaxis_phi=symmetric]",
+    "EDMO": "EDMO-guided",
+    "gradient:literal": "EDMO-guided[gradient_term=literal]",
+    "phi:positive": "EDMO-guided[phototaxis_phi=positive]",
+    "phi:symmetric": "EDMO-guided[phototaxis_phi=symmetric]",
     "v0.1+phi:positive": "EDMO-v0.1[phototaxis_phi=positive]",
-    "olobl_init:off": "EDMO[olobl_init=false]",
-    "energy:fitness": "EDMO[tunnel_energy=fitness]",
-    "alpha:scaled": "EDMO[alpha_term=scaled]",
-    "direction:convex": "EDMO[direction=convex]",
+    "olobl_init:off": "EDMO-guided[olobl_init=false]",
+    "energy:fitness": "EDMO-guided[tunnel_energy=fitness]",
+    "alpha:scaled": "EDMO-guided[alpha_term=scaled]",
+    "direction:convex": "EDMO-guided[direction=convex]",
 }
 BUDGETS = {"iterations": ex.Budget(pop_size=50, max_iters=500),
            "cec": ex.Budget(pop_size=50, evals_per_dim=10000)}
@@ -117,8 +119,9 @@ def write_report(res, dim: int, out: pathlib.Path, wall_s: float, command: str) 
              "\"-\": the variant significantly lower). Friedman ranks over the mean "
              "errors of all variants (1 = best). Evaluations: mean per run, over the "
              "functions; BDFSS share: finite-difference evaluations / all. "
-             f"+/=/- vs {DEFAULTS}: the same test of {DEFAULTS} (the defaults) against "
-             f"each variant (\"+\": {DEFAULTS} significantly lower error).", "",
+             f"+/=/- vs {DEFAULTS}: the same test of {DEFAULTS} (EDMO-guided's readings, "
+             f"the defaults when the study was run) against each variant (\"+\": "
+             f"{DEFAULTS} significantly lower error).", "",
              f"Friedman test p = {fr.p_value:.3g}." if fr.p_value is not None else "", "",
              "| Variant | Readings | +/=/- vs " + ref + " | +/=/- vs " + DEFAULTS +
              " | Friedman mean rank | Overall | Evaluations / run | BDFSS share |",

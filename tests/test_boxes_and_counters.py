@@ -41,11 +41,18 @@ def test_a_budget_the_counters_cannot_hold_is_refused(monkeypatch):
 
 
 def test_int64_counters_leave_the_schedules_as_they_were():
-    """The schedules read `t / T` (an int32 iteration counter) and `evals / max_evals`
-    in float32, as when every counter was int32: int64 counters change no result."""
+    """The schedules read `t / T` with an int32 iteration counter (float32), and
+    `evals / max_evals` as the sum of int32 per-phase counts divided by the budget
+    (the default int and float: float64 under x64), as before the counters were
+    int64: no result changes."""
     used = np.array([1, 7, 12345, 2 ** 24 + 1, 2 ** 31 - 1])
     fraction = accounting.used_fraction(jnp.asarray(used, jnp.int64), 300000)
-    assert fraction.dtype == jnp.float32
-    np.testing.assert_array_equal(fraction, jnp.asarray(used, jnp.int32) / 300000)
+    assert fraction.dtype == jnp.float64  # the tests run under x64
+    as_before = jnp.sum(jnp.asarray(used, jnp.int32)[:, None], axis=1) / 300000
+    np.testing.assert_array_equal(fraction, as_before)
+    assert as_before.dtype == fraction.dtype
+    tracker = accounting.new_tracker(3, 2, jnp.float64)
+    assert tracker.iteration.dtype == jnp.int32
+    assert (tracker.iteration / 7).dtype == jnp.float32
     with pytest.raises(ValueError, match=r"max_iters must be an int in \[1, 2\*\*31\)"):
         edmo.Config(max_iters=2 ** 31)

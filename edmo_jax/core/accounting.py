@@ -176,7 +176,8 @@ def progress(tracker: Tracker, config) -> jax.Array:
 
 
 def used_fraction(used: jax.Array, budget: int) -> jax.Array:
-    """`used / budget` for evaluation counts, in float32 as the schedules have always
-    read it (counts were int32, whose quotient JAX computes in float32), whatever
-    the counters' dtype: int64 counters change no result."""
-    return jnp.asarray(used).astype(jnp.float32) / budget
+    """`used / budget` for evaluation counts, in the default float dtype as the
+    schedules have always read it: a sum of int32 counts is JAX's default int, so
+    the quotient was float64 under x64 and float32 without; the counters are now
+    that int, and the quotient is unchanged."""
+    return jnp.asarray(used, count_dtype()) / budget

@@ -58,6 +58,10 @@ def test_notebooks_exist():
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[os.path.basename(p) for p in NOTEBOOKS])
 def test_notebook_stored_clean(path):
     """Committed without outputs, so the repository stays small and diffs readable."""
+    with open(path, encoding="utf-8") as f:
+        stored = json.load(f)
+    assert all("id" in c for c in stored["cells"]), (
+        f"{os.path.basename(path)}: every cell needs an id (nbformat 4.5)")
     nb = nbformat.read(path, as_version=4)
     nbformat.validate(nb)
     for cell in nb.cells:

@@ -41,6 +41,10 @@ class Problem:
         constraint handling (None: same as `objective`).
       differentiable: whether `jax.grad` of the objective is meaningful.
       withdrawn: the organisers withdrew this function (CEC2017 F2).
+      targets: optional `(K,)` values of the objective (a leaf): for each, the
+        optimizers' accounting records the first evaluation with f <= it and f
+        there (`Result.target_evals`, `Result.target_values`). bbob's are COCO's
+        target levels above fopt (`problems.bbob.targets`).
     """
 
     objective: Objective
@@ -57,6 +61,7 @@ class Problem:
     withdrawn: bool = False
     constraints: Optional[Callable[[Any, jax.Array], jax.Array]] = None
     raw_objective: Optional[Objective] = None
+    targets: Optional[jax.Array] = None
 
     def __post_init__(self):
         # Unflattening (jit, vmap, tree_map) rebuilds a Problem from whatever the
@@ -231,7 +236,7 @@ def generic_axis_perturbations(
 
 jax.tree_util.register_dataclass(
     Problem,
-    data_fields=["params", "lower", "upper"],
+    data_fields=["params", "lower", "upper", "targets"],
     meta_fields=[
         "objective",
         "name",

@@ -223,3 +223,77 @@ def test_de_charges_what_the_objective_evaluates():
     res = fast_compile.jit(de.run)(jax.random.key(0), counter.problem,
                                    de.Config(pop_size=6, max_iters=5))
     assert counter.rows == int(res.n_evals) == 6 + 6 * 5
+
+
+def _first(problem_values, targets):
+    """From the values of every evaluation in order: the number of the first to reach
+    each target (0: none) and its value (+inf: none)."""
+    best = np.minimum.accumulate(np.asarray(problem_values, np.float64))
+    n = [int(np.argmax(best <= t)) + 1 if np.any(best <= t) else 0 for t in targets]
+    return n, [best[i - 1] if i else np.inf for i in n]
+
+
+def test_first_hits_of_targets_follow_the_evaluation_order():
+    """f(x) = x_0 with targets: batches with inactive rows, a non-finite value, rows
+    past the budget and a stencil of evaluate_axis (row by row, x + delta_k e_k then
+    x - delta_k e_k). The recorded hits are those of the trace of every evaluation
+    counted, numbered in order; a problem without targets records none."""
+    targets = np.array([5.0, 3.0, 1.0, 0.5, -1.0, -10.0])
+    p = problems.from_function(lambda x: x[0], -5 * np.ones(2), 5 * np.ones(2)).replace(
+        targets=jnp.asarray(targets))
+    t = accounting.new_tracker(1, 2, jnp.float64)
+    col = lambda *v: jnp.stack([jnp.array(v, jnp.float64), jnp.zeros(len(v))], axis=1)
+    trace = []
+    _, t = accounting.evaluate(p, t, col(6.0, 4.0, 7.0, 3.5), 0, None)
+    trace += [6.0, 4.0, 7.0, 3.5]
+    active = jnp.array([False, True, True, False, True])
+    _, t = accounting.evaluate(p, t, col(0.1, 2.9, 8.0, 0.2, jnp.nan), 0, None, active)
+    trace += [2.9, 8.0, np.inf]  # the NaN is counted, and reaches nothing
+    _, t = accounting.evaluate(p, t, col(0.7, 0.4, 0.3), 0, 9)  # the third is past 9
+    trace += [0.7, 0.4]
+    *_, t = accounting.evaluate_axis(p, t, col(0.0, -0.8), jnp.array([0.5, 0.5]), 0, None)
+    trace += [0.5, 0.0, -0.5, 0.0, -0.3, -0.8, -1.3, -0.8]
+    assert int(t.total) == len(trace) == 17
+    n, v = _first(trace, targets)
+    assert n == [2, 5, 8, 9, 16, 0]
+    np.testing.assert_array_equal(t.hits.evals, n)
+    np.testing.assert_array_equal(t.hits.values, v)
+    plain = p.replace(targets=None)
+    _, t0 = accounting.evaluate(plain, accounting.new_tracker(1, 2, jnp.float64),
+                                col(1.0), 0, None)
+    assert t0.hits is None
+    jaxpr = str(jax.make_jaxpr(lambda x: accounting.evaluate(
+        plain, accounting.new_tracker(1, 2, jnp.float64), x, 0, None))(col(1.0, 2.0)))
+    assert "cummin" not in jaxpr and "cummin" in str(jax.make_jaxpr(lambda x: accounting.evaluate(
+        p, accounting.new_tracker(1, 2, jnp.float64), x, 0, None))(col(1.0, 2.0)))
+
+
+def test_results_carry_the_first_hits_per_run():
+    """Through `run` under vmap (DE: init then generations of N): one row of hits per
+    run, equal to those of the run's own trace of every evaluation; without targets
+    the Result has none."""
+    counter = RowCounter(3, sphere=True)
+    values = []
+    host = counter._host
+
+    def keep(x):
+        f = host(x)
+        values.append(np.asarray(f).reshape(-1))
+        return f
+
+    counter._host = keep
+    targets = 10.0 ** -np.arange(0, 4, 0.5)
+    p = counter.problem.replace(targets=jnp.asarray(targets))
+    cfg = de.Config(pop_size=6, max_iters=15)
+    res = fast_compile.jit(de.run)(jax.random.key(0), p, cfg)
+    trace = np.concatenate(values)
+    assert len(trace) == int(res.n_evals) == 6 * 16
+    n, v = _first(trace, targets)
+    assert sum(x > 0 for x in n) >= 2
+    np.testing.assert_array_equal(res.target_evals, n)
+    np.testing.assert_array_equal(res.target_values, v)
+    runs = jax.vmap(lambda k: de.run(k, p, cfg))(jax.random.split(jax.random.key(1), 3))
+    assert runs.target_evals.shape == runs.target_values.shape == (3, len(targets))
+    plain = fast_compile.jit(de.run)(jax.random.key(0), counter.problem.replace(), cfg)
+    assert plain.target_evals is None and plain.target_values is None
+

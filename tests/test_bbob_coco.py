@@ -2,10 +2,17 @@
 
 - Fed the trace of every evaluation of a random search, the writer writes the lines
   `cocoex`'s observer writes for the same evaluations (.dat, .tdat, .info).
+- CMA-ES and L-SHADE run on cocoex's own problems (a host objective, cocoex's
+  observer attached): the evaluations their accounting records as the first to
+  reach each of COCO's target levels are those of the trace of every evaluation the
+  observer saw, and the .dat written from their `Result` gives every level the
+  runtime that the observer's .dat gives.
+- bbob's targets as values of f: f <= target exactly when COCO's trigger puts
+  f - fopt at that level or below; damaged hits are refused.
 - A tiny bbob experiment (2 functions, D = 2, 2 instances, 150 x D evaluations) goes
   through `edmo bench --coco` and `python -m cocopp` in a subprocess: the ECDF figure
   exists, and cocopp reads every run's evaluations, final error and runtime to each
-  target as the sweeps stored them.
+  target as the sweeps stored them (the runtimes: the recorded first hits).
 """
 
 import json
@@ -17,9 +24,12 @@ import textwrap
 import numpy as np
 import pytest
 
+import fast_compile
+import jax
 import problems
-from edmo_jax import cli
+from edmo_jax import algorithms, cli
 from edmo_jax.experiments import coco, results
+from problems.bbob import targets as bbob_targets
 
 cocoex = pytest.importorskip("cocoex")
 pytest.importorskip("cocopp")
@@ -81,6 +91,113 @@ def test_writer_writes_what_cocoex_observer_writes(tmp_path, monkeypatch):
         for (g, _), (w, _) in zip(got, want):
             for key in ("suite", "funcId", "DIM", "Precision", "algId", "logger", "data_format"):
                 assert g[key] == w[key], key
+
+
+def _first_lines(path):
+    """Per run of a .dat file: for every COCO level (TOP down to BOTTOM), the count of
+    the first line whose error is at or below the level's bound (None: no line)."""
+    bounds = np.array(bbob_targets.error_bounds())
+    out = []
+    for block in _blocks(path):
+        e = np.array([c for c, _ in block])
+        err = np.minimum.accumulate(np.array([v for _, v in block]))
+        out.append([int(e[np.argmax(err <= b)]) if np.any(err <= b) else None for b in bounds])
+    return out
+
+
+class _Observed:
+    """cocoex's problem of the moment (its observer attached) as a host objective:
+    every row it is sent is evaluated by cocoex in order and its value kept (the trace
+    of every evaluation). One objective for all problems, so that a run compiles once
+    per dimension."""
+
+    def __init__(self):
+        self.cproblem, self.values = None, []
+
+    def __call__(self, x):
+        y = np.array([self.cproblem(row) for row in np.asarray(x, np.float64)])
+        self.values.extend(y.tolist())
+        return y
+
+
+@pytest.mark.parametrize("name", ["CMA-ES", "L-SHADE"])
+def test_recorded_hits_are_the_runtimes_of_cocoex_observer(tmp_path, monkeypatch, name):
+    """The host sees exactly the rows that count, in the accounting's order (one
+    evaluation site per generation, and L-SHADE's shrinking population masks rows)."""
+    monkeypatch.chdir(tmp_path)
+    suite = cocoex.Suite("bbob", "instances: 1-2", "dimensions: 2,5 function_indices: 1,7,20")
+    observer = cocoex.Observer("bbob", f"result_folder: observer algorithm_name: {name}")
+    algo, host, runs, reached = algorithms.get(name), _Observed(), [], 0
+    run = fast_compile.jit(algo.run)
+    for cp in suite:
+        cp.observe_with(observer)
+        f, d, i = cp.id_function, cp.dimension, cp.id_instance
+        ours = problems.make("bbob", f, dim=d, instance=i)
+        host.cproblem, host.values = cp, []
+        problem = problems.from_callback(host, -5 * np.ones(d), 5 * np.ones(d)).replace(
+            targets=ours.targets)
+        res = run(jax.random.key(f + 100 * i), problem,
+                  algo.config(pop_size=10, max_evals=300 * d))
+        cp.free()  # the observer finishes the run's files
+        # the trace of every evaluation, as the host saw them: the first reaching each target
+        values = np.minimum.accumulate(np.array(host.values))
+        assert len(values) == int(res.n_evals) == 300 * d
+        want = [int(np.argmax(values <= t)) + 1 if np.any(values <= t) else 0
+                for t in np.asarray(ours.targets)]
+        assert np.asarray(res.target_evals).tolist() == want
+        hit = np.asarray(res.target_evals) > 0
+        np.testing.assert_array_equal(np.asarray(res.target_values)[hit],
+                                      values[np.asarray(res.target_evals)[hit] - 1])
+        reached += int(hit.sum())
+        init = algo.phases.index("init")
+        runs.append(coco.run_from_result(
+            f, d, i, ours.optimum, res.curve, res.evals, res.initial_best,
+            res.evals_by_phase[init], res.target_evals, res.target_values, ours.targets))
+    suite.free()
+    assert reached > 12 * 40  # a few decades of targets reached on each problem
+    coco.write(str(tmp_path / "ours"), name, runs)
+    for f in (1, 7, 20):
+        for d in (2, 5):
+            name_ = f"data_f{f}/bbobexp_f{f}_DIM{d}.dat"
+            theirs = _first_lines(tmp_path / "exdata" / "observer" / name_)
+            assert _first_lines(tmp_path / "ours" / name_) == theirs, name_
+
+
+def test_bbob_targets_are_coco_levels():
+    bounds = bbob_targets.error_bounds()
+    levels = range(bbob_targets.TOP, bbob_targets.BOTTOM - 1, -1)
+    for k, b in zip(levels, bounds):  # the largest error of each level
+        assert bbob_targets.log_level(b) <= k < bbob_targets.log_level(np.nextafter(b, np.inf))
+    for fopt in (79.48, -1000.0, 0.0, 394.48):
+        t = bbob_targets.values(fopt)
+        assert np.all(np.diff(t) < 0) and t[-1] - fopt <= 1e-8 * (1 + 1e-12)
+        for k, v in zip(levels, t):
+            for f in (np.nextafter(v, -np.inf), v, np.nextafter(v, np.inf)):
+                assert (f <= v) == (bbob_targets.log_level(f - fopt) <= k), (fopt, k, f)
+    p = problems.make("bbob", 3, dim=5, instance=2)
+    np.testing.assert_array_equal(np.asarray(p.targets), bbob_targets.values(p.optimum))
+
+
+def test_damaged_hits_are_refused():
+    """A hit that is not the first evaluation reaching its target in the run's trace
+    (wrong count, wrong value, a target the trace never reaches) is a ValueError."""
+    targets = np.array([10.0, 5.0, 1.0])
+    good = dict(curve=np.array([8.0, 4.0, 4.0]), evals=np.array([20, 30, 40]),
+                initial_best=12.0, init_evals=10)
+    hits = (np.array([13, 25, 0]), np.array([9.0, 4.5, np.inf]))
+    run = coco.run_from_result(1, 2, 1, 0.0, **good, target_evals=hits[0],
+                               target_values=hits[1], targets=targets)
+    assert run.evals.tolist() == [10, 13, 20, 25, 30, 40]
+    assert run.best.tolist() == [12.0, 9.0, 8.0, 4.5, 4.0, 4.0]
+    for evals, vals in [([21, 25, 0], [9.0, 4.5, np.inf]),   # after the iteration reaching it
+                        ([13, 20, 0], [9.0, 4.5, np.inf]),   # before the iteration reaching it
+                        ([13, 25, 0], [11.0, 4.5, np.inf]),  # above its target
+                        ([13, 25, 35], [9.0, 4.5, 0.5]),    # a target the trace never reaches
+                        ([13, 0, 0], [9.0, np.inf, np.inf]),  # a reached target without a hit
+                        ([13, 25], [9.0, 4.5])]:              # not one per target
+        with pytest.raises(ValueError, match="coco: run f1 i1 D2"):
+            coco.run_from_result(1, 2, 1, 0.0, **good, target_evals=np.array(evals),
+                                 target_values=np.array(vals), targets=targets)
 
 
 def _runtimes(run):
@@ -148,21 +265,31 @@ def test_tiny_experiment_through_the_cli_reads_in_cocopp(tmp_path, capsys):
     out, exdata = str(tmp_path / "results"), str(tmp_path / "exdata")
     assert cli.main(TINY + ["--out", out, "--coco", exdata]) == 0
     assert "python -m cocopp" in capsys.readouterr().out
-    # what the sweeps stored, read here on its own: the initialisation, then each iteration
-    runs = []
+    # what the sweeps stored, read here on its own: the initialisation, each iteration
+    # and the first hit of each target level
+    runs, finer = [], 0
     for instance in (1, 2):
         res = results.load(os.path.join(out, f"instance-{instance}"))
         assert res.runs == 1 and dict(res.problem_options) == {"instance": instance}
         for f in (1, 3):
             arrays, _ = res.cell("PSO", f, 2)
-            fopt = problems.make("bbob", f, dim=2, instance=instance).optimum
+            p = problems.make("bbob", f, dim=2, instance=instance)
             evals = np.concatenate([arrays["evals_by_phase"][0, :1], arrays["evals"][0]])
             best = np.concatenate([arrays["initial_best"][:1], arrays["curve"][0]])
             assert evals[0] == 8 and evals[-1] == 300  # N = 8; 150 x D evaluations
-            runs.append(coco.Run(f, 2, instance, fopt, evals, best))
+            hits = arrays["target_evals"][0]
+            run = coco.Run(f, 2, instance, p.optimum, *coco.merge_hits(
+                coco.Run(f, 2, instance, p.optimum, evals, best), hits,
+                arrays["target_values"][0], p.targets))
+            # each of TARGETS is a level: its runtime is the recorded first hit
+            level = [bbob_targets.TOP - round(20 * np.log10(t)) for t in TARGETS]
+            assert _runtimes(run) == [int(hits[i]) or None for i in level]
+            finer += sum(int(hits[i]) not in evals for i in level if hits[i])
+            runs.append(run)
     runs.sort(key=lambda r: r.function)
     sets = cocopp_reads(os.path.join(exdata, "PSO"), runs, tmp_path)
     assert any(rt[1] is not None for s in sets for rt in s["runtimes"])  # targets reached
+    assert finer > 0  # runtimes within an iteration
     # a second run resumes every instance's sweep and writes the same files
     before = {p: open(p).read() for p in _files(exdata)}
     assert cli.main(TINY + ["--out", out, "--coco", exdata]) == 0

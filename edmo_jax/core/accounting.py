@@ -13,7 +13,12 @@ where the accounting, the evaluation budget and the non-finite policy live, once
   `tracker.n_nonfinite`; callers accept a point only if its fitness is finite, so
   no NaN reaches a position or a selection probability;
 - the best point ever evaluated is tracked, whatever the algorithm keeps; with no
-  finite value at all it is the first point evaluated, with `best_fitness` +inf.
+  finite value at all it is the first point evaluated, with `best_fitness` +inf;
+- for a problem with `targets` (values of f: bbob's are COCO's target levels above
+  fopt), the evaluation that first reached each target is recorded with its value
+  (`tracker.hits`): a run's evaluations are numbered in order, a batch's rows in
+  their order (a stencil's `x_i + delta_k e_k` for every k, then `x_i - delta_k e_k`,
+  row by row). A problem without targets costs nothing here.
 
 Values that a fixed-shape implementation computes in masked lanes and throws away
 (for example the DQTOS jumps that do not trigger) are not counted: they never
@@ -36,6 +41,15 @@ def count_dtype():
     return jax.dtypes.canonicalize_dtype(jnp.int64)
 
 
+class Hits(NamedTuple):
+    """Per target of the problem (`Problem.targets`, K values of f): the number of
+    the evaluation that first reached it (f <= target; 1 is the run's first
+    evaluation, 0: not reached) and f there (+inf: not reached)."""
+
+    evals: jax.Array  # (K,)
+    values: jax.Array  # (K,)
+
+
 class Tracker(NamedTuple):
     """Evaluation accounting and the best point seen so far."""
 
@@ -45,6 +59,7 @@ class Tracker(NamedTuple):
     n_nonfinite: jax.Array  # () non-finite objective values seen
     iteration: jax.Array  # () completed iterations
     initial_best: jax.Array  # () best fitness after initialisation
+    hits: Optional[Hits] = None  # a problem's targets' first hits (`with_targets`)
 
     @property
     def total(self) -> jax.Array:
@@ -62,6 +77,37 @@ def new_tracker(n_phases: int, dim: int, dtype) -> Tracker:
         iteration=jnp.zeros((), jnp.int32),
         initial_best=jnp.asarray(jnp.inf, dtype),
     )
+
+
+def with_targets(tracker: Tracker, problem) -> Tracker:
+    """The tracker with no target reached yet, if the problem has `targets` and the
+    tracker does not record them already; otherwise the tracker unchanged."""
+    targets = getattr(problem, "targets", None)
+    if targets is None or tracker.hits is not None:
+        return tracker
+    k = jnp.shape(targets)[0]
+    return tracker._replace(hits=Hits(jnp.zeros((k,), count_dtype()),
+                                      jnp.full((k,), jnp.inf, tracker.best_fitness.dtype)))
+
+
+def _first_hits(tracker: Tracker, problem, f: jax.Array, allowed: jax.Array) -> Tracker:
+    """Record the rows of `f (B,)` that are `allowed`, evaluated in row order after
+    `tracker.total` evaluations, that first reach each of the problem's targets."""
+    if getattr(problem, "targets", None) is None:
+        return tracker
+    tracker = with_targets(tracker, problem)
+    f = jnp.where(allowed & jnp.isfinite(f), f, jnp.inf)
+    running = jax.lax.cummin(f)  # the batch's best so far, row by row (nonincreasing)
+    targets = jnp.asarray(problem.targets, f.dtype)
+    row = jnp.searchsorted(-running, -targets, side="left")  # first row <= each target
+    reached = row < f.shape[0]
+    row = jnp.minimum(row, f.shape[0] - 1)
+    number = tracker.total + jnp.cumsum(allowed.astype(count_dtype()))[row]
+    # A target reached before this batch keeps its hit; one reached here was above
+    # the best so far, so the batch's running best there is the run's.
+    new = reached & (tracker.hits.evals == 0)
+    return tracker._replace(hits=Hits(jnp.where(new, number, tracker.hits.evals),
+                                      jnp.where(new, running[row], tracker.hits.values)))
 
 
 def _budget_mask(tracker: Tracker, active: jax.Array, cost: int,
@@ -120,6 +166,7 @@ def evaluate(problem, tracker: Tracker, x: jax.Array, phase: int, max_evals: Opt
         active = jnp.ones(x.shape[:1], bool)
     allowed = _budget_mask(tracker, active, 1, max_evals)
     f = problem.evaluate(x, allowed)  # a host objective sees only the allowed rows
+    tracker = _first_hits(tracker, problem, f, allowed)
     return _record(tracker, phase, jnp.sum(allowed), f, x, allowed)
 
 
@@ -150,6 +197,7 @@ def evaluate_axis(problem, tracker: Tracker, x: jax.Array, delta: jax.Array, pha
     steps = jnp.concatenate([jnp.diag(delta), -jnp.diag(delta)], axis=0)  # (2D, D)
     # Positions are only needed for the one point that may become the best.
     flat_allowed = jnp.repeat(allowed, 2 * d)
+    tracker = _first_hits(tracker, problem, f_all, flat_allowed)
     finite = jnp.where(flat_allowed & jnp.isfinite(f_all), f_all, jnp.inf)
     j = jnp.argmin(finite)
     best_x = centre[j // (2 * d)] + steps[j % (2 * d)]

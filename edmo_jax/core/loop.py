@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from edmo_jax.core import rng
-from edmo_jax.core.accounting import Tracker, count_dtype, evaluate, new_tracker
+from edmo_jax.core.accounting import Tracker, count_dtype, evaluate, new_tracker, with_targets
 
 class Result(NamedTuple):
     """The outcome of one run (or, under vmap, a batch of runs)."""
@@ -42,6 +42,11 @@ class Result(NamedTuple):
     fitness: jax.Array  # (n,) its fitness
     initial_best: jax.Array  # () best fitness after initialisation
     n_nonfinite: jax.Array  # () non-finite objective values seen
+    # With a problem's `targets` (K values of f; None without): per target, the
+    # number of the evaluation that first reached it (0: not reached) and f there
+    # (+inf: not reached), evaluation by evaluation (`accounting.Hits`).
+    target_evals: Optional[jax.Array] = None  # (K,)
+    target_values: Optional[jax.Array] = None  # (K,)
 
 
 def n_iterations(config, init_evals: int, min_evals_per_iter: int) -> int:
@@ -162,9 +167,9 @@ def run_keys(key: jax.Array, n_iters: int) -> Tuple[jax.Array, jax.Array]:
 
 def started(state, problem):
     """The state `init` made, ready for the first `step`: the tracker's
-    `initial_best` set."""
-    del problem  # read by what a start records of the problem
-    tr = state.tracker
+    `initial_best` set, and the problem's targets attached (their first hits are
+    recorded also where init evaluates nothing)."""
+    tr = with_targets(state.tracker, problem)
     return state._replace(tracker=tr._replace(initial_best=tr.best_fitness))
 
 
@@ -188,6 +193,8 @@ def make_result(state, curve: jax.Array, evals: jax.Array) -> Result:
         fitness=state.fitness,
         initial_best=tr.initial_best,
         n_nonfinite=tr.n_nonfinite,
+        target_evals=None if tr.hits is None else tr.hits.evals,
+        target_values=None if tr.hits is None else tr.hits.values,
     )
 
 

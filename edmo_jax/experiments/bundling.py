@@ -72,7 +72,7 @@ def _axis_member(objective, axis, i, members, x, delta):
 def bundle(members: Sequence) -> List:
     """Problems of one dimension as members of one pytree structure (see the module
     docstring). Member i is a Problem with `params = {"index": i, "members": all}`
-    and its own bounds; it evaluates exactly as the original problem."""
+    and its own bounds and targets; it evaluates exactly as the original problem."""
     members = list(members)
     dims = {p.dim for p in members}
     if len(dims) != 1:
@@ -90,5 +90,5 @@ def bundle(members: Sequence) -> List:
             objective=switch, params={"index": np.asarray(i, np.int32), "members": all_params},
             lower=p.lower, upper=p.upper, name=f"bundle of {len(members)} ({suite})",
             suite=suite, function=0, dim=p.dim, optimum=None, axis_objective=axis,
-            differentiable=differentiable))
+            differentiable=differentiable, targets=p.targets))
     return out

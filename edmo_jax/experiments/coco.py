@@ -12,9 +12,11 @@ post-processing: ECDF, ERT and table pages) reads our runs as it reads the archi
     coco.bench(sweep, coco.parse_instances("1-15"), "results/bbob", "exdata")
 
 A run is a trace: cumulative evaluation counts and the best value found after
-them, as `Result.evals` and `Result.curve` give per iteration, with the
-initialisation in front (`run_from_result`). The files are those of COCO's observer
-(`logger_bbob.c`, data format "bbob-new2"), laid out as it lays them out:
+them. From a `Result` (`run_from_result`) it is the initialisation and each
+iteration (`Result.evals`, `Result.curve`) merged with the evaluations that first
+reached each of the problem's targets (`Result.target_evals`, `target_values`: bbob's
+are COCO's target levels, problems/bbob/targets.py). The files are those of COCO's
+observer (`logger_bbob.c`, data format "bbob-new2"), laid out as it lays them out:
 
     <folder>/bbobexp_f<F>.info                  one block per dimension: the header,
                                                 a comment, the data file and every
@@ -36,14 +38,16 @@ and the third as the error. Values are written with 17 significant digits, so
 cocopp reads the doubles we computed.
 
 Runtimes. cocopp takes the runtime to a target from the first `.dat` line whose
-error reaches it; every one of its targets (10^(k/5)) is a trigger, so that line is
-the first trace point that reaches it, and the runtime is the exact number of
-evaluations the run had spent there, as the algorithm's accounting counted them.
-Fed a trace of every evaluation, the files are COCO's own (tests/test_bbob_coco.py
-compares them with `cocoex`'s observer); fed the per-iteration trace of a `Result`,
-the point where a target is reached is the end of the iteration that reached it,
-so its runtime is exact up to that iteration's evaluations (`Result` records no
-finer trace).
+error reaches it. Every level of COCO's log triggers from 1e8 down to 1e-8 is a
+target of the problem, so the trace holds the evaluation at which the run first
+entered each, with the number the accounting gave it, and that is the `.dat` line
+COCO's observer would write there: the runtimes cocopp reads are exact, evaluation
+by evaluation (tests/test_bbob_coco.py runs CMA-ES and L-SHADE on cocoex's problems
+with its observer attached and compares). The other lines (above 1e8, COCO's linear
+triggers, its line at the first improvement, the `.tdat` lines) fall on the points
+of the trace: the end of the initialisation or of an iteration where no target was
+entered there. Fed a trace of every evaluation, the files are COCO's own, line for
+line.
 """
 
 from __future__ import annotations
@@ -56,8 +60,8 @@ from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-PRECISION = 1e-8  # COCO's final target, the `Precision` of the .info header
-TARGETS_PER_DECADE = 20  # COCO's number_target_triggers
+from problems.bbob.targets import PRECISION, log_level
+
 LIN_PRECISION = 1e5  # COCO's lin_target_precision
 EVALS_PER_DECADE = 20  # COCO's number_evaluation_triggers
 BASE_EVALUATIONS = (1, 2, 5)  # COCO's base_evaluation_triggers, times D
@@ -78,13 +82,61 @@ class Run(NamedTuple):
 
 
 def run_from_result(function: int, dim: int, instance: int, fopt: float, curve, evals,
-                    initial_best: float, init_evals: int) -> Run:
+                    initial_best: float, init_evals: int, target_evals=None,
+                    target_values=None, targets=None) -> Run:
     """A `Run` from one run's `Result` arrays (`curve`, `evals` per iteration,
     `initial_best`) and the evaluations of its initialisation (the `init` phase of
-    `Result.evals_by_phase`), which go in front."""
+    `Result.evals_by_phase`), which go in front, merged with the first hits of the
+    problem's `targets` (`target_evals`, `target_values`; None: the iterations
+    alone). Arrays read from disk are checked: a trace that is not a run's, or hits
+    that are not the first reaching their targets in it, are a ValueError."""
     e = np.concatenate([[int(init_evals)], np.asarray(evals, np.int64)])
     b = np.concatenate([[float(initial_best)], np.asarray(curve, np.float64)])
-    return Run(int(function), int(dim), int(instance), float(fopt), e, b)
+    run = Run(int(function), int(dim), int(instance), float(fopt), e, b)
+    if target_evals is None and target_values is None:
+        return run
+    e, b = merge_hits(run, target_evals, target_values, targets)
+    return run._replace(evals=e, best=b)
+
+
+def merge_hits(run: Run, target_evals, target_values, targets) -> Tuple[np.ndarray, np.ndarray]:
+    """The trace of `run` with the first hits of `targets` (values of f) in it, in
+    order of evaluation. The hits must be those of the trace: each target reached at
+    most at the end of the iteration where the trace first reaches it, after the
+    trace point before, at a value at most the target; targets never reached in the
+    trace have no hit."""
+    where = f"coco: run f{run.function} i{run.instance} D{run.dim}"
+    targets = np.asarray(targets, np.float64)
+    k = targets.shape
+    hit_e, hit_v = np.asarray(target_evals), np.asarray(target_values)
+    if (targets.ndim != 1 or hit_e.shape != k or hit_v.shape != k
+            or hit_e.dtype.kind not in "iu" or hit_v.dtype.kind != "f"):
+        raise ValueError(f"{where}: target_evals and target_values must be one integer and "
+                         f"one float per target ({k[0] if targets.ndim == 1 else '?'}), got "
+                         f"{hit_e.dtype}{hit_e.shape} and {hit_v.dtype}{hit_v.shape}")
+    e, _ = _check(run)
+    b = np.minimum.accumulate(np.asarray(run.best, np.float64))
+    hit_e = hit_e.astype(np.int64)
+    hit_v = hit_v.astype(np.float64)
+    reached = hit_e > 0
+    # the trace point that first reaches each target, len(e) where none does
+    first = np.array([int(np.argmax(b <= t)) if np.any(b <= t) else len(e) for t in targets])
+    ok = (hit_e >= 0) & ((first < len(e)) == reached)
+    at = np.minimum(first, len(e) - 1)
+    before = np.where(first > 0, e[np.maximum(first - 1, 0)], 0)
+    ok &= ~reached | ((hit_e <= e[at]) & (hit_e > before) & np.isfinite(hit_v)
+                      & (hit_v <= targets) & (hit_v >= b[at]))
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise ValueError(f"{where}: the hit of target {i} ({targets[i]!r}: evaluation "
+                         f"{hit_e[i]}, value {hit_v[i]!r}) is not the first evaluation "
+                         "reaching it in the run's trace (damaged or not this run's data)")
+    ev = np.concatenate([e, hit_e[reached]])
+    bv = np.concatenate([b, hit_v[reached]])
+    order = np.lexsort((bv, ev))  # by evaluation; at one evaluation, the best last
+    ev, bv = ev[order], np.minimum.accumulate(bv[order])
+    keep = np.append(ev[1:] != ev[:-1], True)  # one point per evaluation count
+    return ev[keep], bv[keep]
 
 
 def _check(run: Run) -> Tuple[np.ndarray, np.ndarray]:
@@ -104,16 +156,6 @@ def _check(run: Run) -> Tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------------------------
 # COCO's triggers (coco_observer.c)
 # ---------------------------------------------------------------------------------
-def _log_exponent(error: float) -> int:
-    """The log target an error reaches: ceil(20 log10 error), errors below the
-    precision counted at it (0 just below it), as COCO's log-target trigger."""
-    if error <= 0.0:  # COCO's negative branch only matters for unknown optima
-        value = PRECISION / 10.0 if error == 0.0 else PRECISION
-    else:
-        value = max(error, PRECISION)
-    return int(math.ceil(math.log10(value) * TARGETS_PER_DECADE))
-
-
 def _lin_target(error: float) -> float:
     """COCO's linear target: the error rounded up to a multiple of 1e5 (down to the
     multiple it is within 1e-12 of)."""
@@ -132,7 +174,7 @@ def target_lines(errors: np.ndarray) -> List[int]:
     for t in range(1, len(errors)):
         if not errors[t] < errors[t - 1]:
             continue  # COCO checks its triggers on improvements only
-        e, v = _log_exponent(errors[t]), _lin_target(errors[t])
+        e, v = log_level(errors[t]), _lin_target(errors[t])
         if e < exponent or v < lin:
             lines.append(t)
         exponent, lin = min(exponent, e), min(lin, v)
@@ -310,17 +352,31 @@ def instance_dir(out: str, instance: int) -> str:
 def runs_from_results(res, label: str) -> List[Run]:
     """The runs of algorithm `label` in a bbob results directory (`results.load`)."""
     from edmo_jax import algorithms
+    from edmo_jax.experiments.programs import TARGET_ARRAYS
     algorithm = {a["label"]: a["algorithm"] for a in res.spec["algorithms"]}[label]
     init = algorithms.get(algorithm).phases.index("init")
     instance = int(dict(res.problem_options)["instance"])
     out = []
     for function, dim in res.problems:
         arrays, _ = res.cell(label, function, dim)
-        fopt = res.problem(function, dim).optimum
-        for r in range(arrays["curve"].shape[0]):
-            out.append(run_from_result(function, dim, instance, fopt, arrays["curve"][r],
-                                       arrays["evals"][r], arrays["initial_best"][r],
-                                       arrays["evals_by_phase"][r, init]))
+        problem = res.problem(function, dim)
+        targets = None if problem.targets is None else np.asarray(problem.targets)
+        hits = [arrays.get(name) for name in TARGET_ARRAYS]
+        runs = np.shape(arrays["curve"])[0]
+        if targets is not None and any(h is None for h in hits):
+            raise ValueError(f"{res.root}: cell {label} f{function} D{dim} has no first hits "
+                             f"of its problem's targets ({', '.join(TARGET_ARRAYS)}), so its "
+                             "runtimes would be the iterations' and not exact; run the "
+                             "sweep again into a new directory")
+        if targets is not None and any(np.shape(h)[:1] != (runs,) for h in hits):
+            raise ValueError(f"{res.root}: cell {label} f{function} D{dim}: "
+                             f"{', '.join(TARGET_ARRAYS)} must have one row per run ({runs}), "
+                             f"got shapes {[np.shape(h) for h in hits]}")
+        for r in range(runs):
+            out.append(run_from_result(
+                function, dim, instance, problem.optimum, arrays["curve"][r],
+                arrays["evals"][r], arrays["initial_best"][r], arrays["evals_by_phase"][r, init],
+                *([None, None] if targets is None else [h[r] for h in hits]), targets=targets))
     return out
 
 

@@ -30,6 +30,10 @@ import numpy as np
 from edmo_jax.experiments import distributed
 from edmo_jax.experiments.store import ARRAYS
 
+# A Result's arrays that a cell keeps besides the store's ARRAYS when its problem has
+# targets (bbob: COCO's target levels): the first hit of each, per run.
+TARGET_ARRAYS = ("target_evals", "target_values")
+
 
 def cell_program(algo, config):
     """jit(vmap(algo.run)) over key data, the problem and config fixed per program."""
@@ -37,7 +41,8 @@ def cell_program(algo, config):
 
     def program(key_data, problem):
         res = batched(jax.random.wrap_key_data(key_data), problem, config)
-        return {name: getattr(res, name) for name in ARRAYS}
+        return {name: getattr(res, name) for name in ARRAYS + TARGET_ARRAYS
+                if getattr(res, name) is not None}
 
     return program
 

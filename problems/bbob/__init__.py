@@ -15,6 +15,9 @@ the shift `xopt`, the rotations and the function-specific constants) are derived
 the host exactly as COCO derives them (problems/bbob/instances.py) and are the
 Problem's params, so the instances of one function and dimension share one compiled
 program; `best_parameter(function, dim, instance)` is the minimiser COCO states.
+The Problem's `targets` are COCO's target levels from 1e8 down to 1e-8 above fopt
+(problems/bbob/targets.py): a run records the evaluation that first reached each,
+which is what COCO's data format needs (edmo_jax/experiments/coco.py).
 The separable f1-f5 have a structured path for the finite differences of BDFSS
 (`Problem.axis_perturbations`): an O(D) update of one coordinate's term per perturbed
 point instead of O(D^2) (`functions.Axis`). The others take the generic 2D
@@ -29,7 +32,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from problems.bbob import instances
+from problems.bbob import instances, targets
 from problems.bbob.functions import SPECS, Axis, Objective, local
 from problems.bbob.instances import MAX_INSTANCE, best_parameter
 from problems.core import Problem
@@ -65,6 +68,7 @@ def build(function: int, dim: int, instance: int = 1) -> Problem:
         optimum=float(params["fopt"]),
         axis_objective=Axis(function) if local(spec) else None,
         differentiable=spec.differentiable,
+        targets=jnp.asarray(targets.values(float(params["fopt"]))),
     )
 
 

@@ -14,6 +14,7 @@
     edmo report results/part --partial   # an unfinished sweep: what is missing, and
                                          # the ranks of the complete functions only
     edmo report docs/results/engineering # a study's archive: its own report, rebuilt
+    edmo report docs/results/bbob        # a bbob page: its tables from runtimes.npz
     edmo merge results/part1 results/part2 --out results/all   # parts of one sweep
     edmo --version
 
@@ -413,7 +414,13 @@ def _study_report(arc, args) -> int:
 
 
 def cmd_report(args) -> int:
-    from edmo_jax.experiments import report
+    from edmo_jax.experiments import coco_results, report
+    page = coco_results.locate(args.dir)
+    if page is not None:  # a bbob page's archive: its tables, rebuilt from it alone
+        out = args.out or os.path.dirname(os.path.abspath(page))
+        written = coco_results.write_report(coco_results.load(page), out)
+        print(f"report: {written[0]} (bbob tables from {page})")
+        return 0
     study = _study_archive(args.dir)
     if study is not None:
         return _study_report(study, args)

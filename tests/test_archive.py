@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from edmo_jax import cli
-from edmo_jax.experiments import archive, report, sweep as ex
+from edmo_jax.experiments import archive, coco_results, report, sweep as ex
 from test_experiment_helpers import fake_results, tiny_sweep
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -160,6 +160,21 @@ def test_committed_report_rebuilds_identically(folder, tiny, readings, tmp_path)
     assert sorted(rebuilt) == sorted(committed)
     for name in committed:
         assert rebuilt[name] == committed[name], f"{folder}/{name} differs"
+
+
+BBOB_PAGES = sorted(os.path.dirname(p) for p in glob.glob(
+    os.path.join(REPO, "docs", "results", "**", coco_results.FILE), recursive=True))
+
+
+@pytest.mark.parametrize("folder", BBOB_PAGES)
+def test_committed_bbob_page_rebuilds_identically(folder, tmp_path):
+    """A bbob page's tables (`edmo report PAGE`, from runtimes.npz alone; the
+    mechanism on a planted page: tests/test_coco_results.py), byte for byte."""
+    out = str(tmp_path / "rebuilt")
+    assert cli.main(["report", folder, "--out", out]) == 0
+    for name in ("report.md", os.path.join("tables", "bbob_cells.csv")):
+        with open(os.path.join(folder, name), "rb") as a, open(os.path.join(out, name), "rb") as b:
+            assert a.read() == b.read(), f"{folder}/{name} differs"
 
 
 def test_archive_holds_what_the_cells_hold(tiny):

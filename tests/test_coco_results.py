@@ -94,7 +94,7 @@ def test_altered_foreign_or_incomplete_data_is_refused(tmp_path):
         coco_results.load(str(bad))
     other = tmp_path / "other.npz"
     np.savez(other, runtimes=np.zeros(3))
-    with pytest.raises(ValueError, match="not a bbob page archive"):
+    with pytest.raises(ValueError, match="not an edmo results archive"):
         coco_results.load(str(other))
     with pytest.raises(ValueError, match="no run of f1 D2 instance 4"):
         coco_results.pack(folders, PER_DIM, functions=FUNCTIONS, dims=DIMS,

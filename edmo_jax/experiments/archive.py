@@ -52,13 +52,13 @@ import math
 import os
 import weakref
 import zipfile
-from typing import Dict, List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
 from edmo_jax.experiments import files, schema, store
-from edmo_jax.experiments.results import Results
-from edmo_jax.experiments.spec import Budget, Cell, frozen_options, spec_diff, spec_problems
+from edmo_jax.experiments.results import Results, read_spec
+from edmo_jax.experiments.spec import Budget, Cell, spec_diff
 
 FORMAT = 1
 FILE = "archive.npz"
@@ -81,15 +81,8 @@ class Archive:
                  reference: Optional[str] = None):
         self.arrays, self.meta, self.root = arrays, meta, path
         self.manifest = meta["manifest"]
-        spec = self.spec = self.manifest["spec"]
-        self.suite = spec["suite"]
-        self.functions, self.dims, self.problems = spec_problems(spec)
-        self.problem_options = frozen_options(spec.get("problem_options", {}))
-        self.labels = tuple(a["label"] for a in spec["algorithms"])
-        self.runs = spec["runs"]
-        if reference is not None and reference not in self.labels:
-            raise ValueError(f"reference {reference!r} is not among the algorithms of "
-                             f"{path or 'the archive'}: {list(self.labels)}")
+        self.spec = self.manifest["spec"]
+        read_spec(self, self.spec, reference, path or "the archive")
         self.reference = (reference or meta.get("reference") or self.manifest.get("reference")
                           or self.labels[0])
         self.name = self.manifest.get("name", "")
@@ -467,12 +460,14 @@ def _checksum(members: Dict[str, bytes]) -> str:
     return h.hexdigest()
 
 
-def save(arc: Archive, path: str, root: Optional[str] = None) -> str:
-    """Write `arc` to `path` (`files.write`: a temporary name, then renamed; never
-    through a link, never outside `root`, default the file's folder); returns `path`."""
-    members = {f"{k}.npy": _npy(v) for k, v in sorted(arc.arrays.items())}
+def write_npz(path: str, arrays: Dict[str, np.ndarray], meta, root: Optional[str] = None) -> str:
+    """`arrays` and the JSON `meta` as a zip of .npy members (`np.load` reads it) with
+    fixed timestamps and a `sha256` member, the checksum of the others: the same
+    contents, the same bytes. Written by `files.write` (a temporary name, then
+    renamed; never through a link, never outside `root`, default the file's folder)."""
+    members = {f"{k}.npy": _npy(v) for k, v in sorted(arrays.items())}
     members["meta.npy"] = _npy(np.frombuffer(json.dumps(
-        arc.meta, sort_keys=True, separators=(",", ":")).encode(), dtype=np.uint8))
+        meta, sort_keys=True, separators=(",", ":")).encode(), dtype=np.uint8))
     members["sha256.npy"] = _npy(np.frombuffer(_checksum(members).encode(), dtype=np.uint8))
 
     def write(fh):
@@ -487,13 +482,9 @@ def save(arc: Archive, path: str, root: Optional[str] = None) -> str:
     return path
 
 
-def load(path: str, reference: Optional[str] = None) -> Archive:
-    """The archive at `path`; a damaged or foreign file, or metadata that does not
-    fit `schema.ARCHIVE` and its arrays, is a one-line ValueError."""
-    def bad(why):
-        return ValueError(f"{path}: {why}; rebuild it with `edmo report` from the "
-                          "results directory, or restore it from the repository")
-
+def read_npz(path: str, bad: Callable[[str], Exception]) -> Tuple[Dict[str, np.ndarray], object]:
+    """(arrays, meta) of a file `write_npz` wrote; an unreadable, altered or foreign
+    file raises `bad(why)`."""
     try:
         with zipfile.ZipFile(path) as z:
             members = {i.filename: z.read(i.filename) for i in z.infolist()}
@@ -516,6 +507,22 @@ def load(path: str, reference: Optional[str] = None) -> Archive:
         if str(e).startswith(path):
             raise
         raise bad(f"a member cannot be read ({e})") from None
+    return arrays, meta
+
+
+def save(arc: Archive, path: str, root: Optional[str] = None) -> str:
+    """Write `arc` to `path` (`write_npz`); returns `path`."""
+    return write_npz(path, arc.arrays, arc.meta, root)
+
+
+def load(path: str, reference: Optional[str] = None) -> Archive:
+    """The archive at `path`; a damaged or foreign file, or metadata that does not
+    fit `schema.ARCHIVE` and its arrays, is a one-line ValueError."""
+    def bad(why):
+        return ValueError(f"{path}: {why}; rebuild it with `edmo report` from the "
+                          "results directory, or restore it from the repository")
+
+    arrays, meta = read_npz(path, bad)
     if isinstance(meta, dict) and meta.get("format") != FORMAT:
         raise bad(f"archive format {meta.get('format')!r}, this code reads {FORMAT}")
     schema.archive(path, meta, arrays)

@@ -34,17 +34,14 @@ function; the instances solved to 1e-8; and the pair of algorithms `meta["pair"]
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
-import json
 import os
 import re
-import zipfile
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from edmo_jax.experiments import coco, files
+from edmo_jax.experiments import archive, coco, files
 
 FORMAT = 1
 FILE = "runtimes.npz"
@@ -53,7 +50,6 @@ TARGETS = 10.0 ** np.arange(2, -8.2, -0.2)  # cocopp's bbob ECDF targets (testbe
 GROUPS = (("separable", range(1, 6)), ("moderate", range(6, 10)),
           ("ill-conditioned", range(10, 15)), ("multimodal", range(15, 20)),
           ("weakly structured", range(20, 25)))  # COCO's function groups
-_FIXED_TIME = (1980, 1, 1, 0, 0, 0)
 ARRAYS = ("runtimes", "evals", "final_error")
 
 
@@ -256,37 +252,10 @@ def check(arrays: Dict[str, np.ndarray], meta, where: str) -> None:
         raise bad("final errors that disagree with the runtimes to 1e-8")
 
 
-def _npy(a: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    np.lib.format.write_array(buf, np.ascontiguousarray(a), allow_pickle=False)
-    return buf.getvalue()
-
-
-def _checksum(members: Dict[str, bytes]) -> str:
-    h = hashlib.sha256()
-    for name in sorted(members):
-        h.update(name.encode() + b"\0" + len(members[name]).to_bytes(8, "little"))
-        h.update(members[name])
-    return h.hexdigest()
-
-
 def save(arc: Archive, path: str) -> str:
-    """Write the archive (the same arrays and meta, the same bytes); returns `path`."""
-    members = {f"{k}.npy": _npy(arc.arrays[k]) for k in ARRAYS}
-    members["meta.npy"] = _npy(np.frombuffer(json.dumps(
-        arc.meta, sort_keys=True, separators=(",", ":")).encode(), dtype=np.uint8))
-    members["sha256.npy"] = _npy(np.frombuffer(_checksum(members).encode(), dtype=np.uint8))
-
-    def write(fh):
-        with zipfile.ZipFile(fh, "w") as z:
-            for name, data in members.items():
-                info = zipfile.ZipInfo(name, date_time=_FIXED_TIME)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = 0o644 << 16
-                z.writestr(info, data, compresslevel=9)
-
-    files.write(path, write, os.path.dirname(os.path.abspath(path)))
-    return path
+    """Write the archive (`archive.write_npz`: the same arrays and meta, the same
+    bytes); returns `path`."""
+    return archive.write_npz(path, {k: arc.arrays[k] for k in ARRAYS}, arc.meta)
 
 
 def locate(path: str) -> Optional[str]:
@@ -300,25 +269,9 @@ def load(path: str) -> Archive:
     def bad(why):
         return ValueError(f"{path}: {why}; restore it from the repository or pack it again")
 
-    try:
-        with zipfile.ZipFile(path) as z:
-            members = {i.filename: z.read(i.filename) for i in z.infolist()}
-    except Exception as e:  # noqa: BLE001  (zipfile and zlib raise many kinds on bad bytes)
-        raise bad(f"not a readable archive ({type(e).__name__})") from None
-    if sorted(members) != sorted([f"{k}.npy" for k in ARRAYS] + ["meta.npy", "sha256.npy"]):
-        raise bad(f"not a bbob page archive (members {sorted(members)})")
-    try:
-        def read(name):
-            return np.lib.format.read_array(io.BytesIO(members[name]), allow_pickle=False)
-        recorded = bytes(read("sha256.npy")).decode()
-        if _checksum({k: v for k, v in members.items() if k != "sha256.npy"}) != recorded:
-            raise bad("its contents do not match the checksum it records (altered or damaged)")
-        meta = json.loads(bytes(read("meta.npy")).decode())
-        arrays = {k: read(f"{k}.npy") for k in ARRAYS}
-    except ValueError as e:
-        if str(e).startswith(path):
-            raise
-        raise bad(f"a member cannot be read ({e})") from None
+    arrays, meta = archive.read_npz(path, bad)
+    if sorted(arrays) != sorted(ARRAYS):
+        raise bad(f"not a bbob page archive (members {sorted(arrays)})")
     check(arrays, meta, path)
     return Archive(arrays, meta, path)
 

@@ -16,6 +16,20 @@ from edmo_jax.experiments.spec import Cell, frozen_options, spec_problem, spec_p
 from edmo_jax.experiments.store import Store
 
 
+def read_spec(view, spec: dict, reference: Optional[str], where: str) -> None:
+    """Set on `view` (a `Results` or an `archive.Archive`) what both read of a saved
+    spec: `suite`, `functions`, `dims`, `problems`, `problem_options`, `labels`, `runs`;
+    a `reference` not among the labels is a ValueError naming `where`."""
+    view.suite = spec["suite"]
+    view.functions, view.dims, view.problems = spec_problems(spec)
+    view.problem_options = frozen_options(spec.get("problem_options", {}))
+    view.labels = tuple(a["label"] for a in spec["algorithms"])
+    view.runs = spec["runs"]
+    if reference is not None and reference not in view.labels:
+        raise ValueError(f"reference {reference!r} is not among the algorithms of "
+                         f"{where}: {list(view.labels)}")
+
+
 class Results:
     """The cells of a results directory, for statistics, tables and plots.
 
@@ -25,16 +39,8 @@ class Results:
     def __init__(self, root: str, reference: Optional[str] = None):
         self.store = Store.open(root, None)
         self.root = root
-        spec = self.store.spec
-        self.spec = spec
-        self.suite = spec["suite"]
-        self.functions, self.dims, self.problems = spec_problems(spec)
-        self.problem_options = frozen_options(spec.get("problem_options", {}))
-        self.labels = tuple(a["label"] for a in spec["algorithms"])
-        self.runs = spec["runs"]
-        if reference is not None and reference not in self.labels:
-            raise ValueError(f"reference {reference!r} is not among the algorithms of "
-                             f"{root}: {list(self.labels)}")
+        self.spec = self.store.spec
+        read_spec(self, self.spec, reference, root)
         self.reference = reference or self.store.manifest.get("reference") or self.labels[0]
         self.name = self.store.manifest.get("name", "")
         self._cache: Dict[Tuple[str, int, int], Tuple[dict, dict]] = {}

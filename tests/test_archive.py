@@ -177,6 +177,21 @@ def test_committed_bbob_page_rebuilds_identically(folder, tmp_path):
             assert a.read() == b.read(), f"{folder}/{name} differs"
 
 
+BESIDE = sorted(glob.glob(os.path.join(REPO, "docs", "results", "*", "printed", "beside.md")))
+
+
+@pytest.mark.parametrize("path", BESIDE)
+def test_printed_edmo_beside_a_page_rebuilds_from_the_archives(path):
+    """scripts/results/printed_beside.py, from the page's and the printed EDMO's
+    archives alone (it also checks that the runs are paired)."""
+    spec = importlib.util.spec_from_file_location(
+        "printed_beside", os.path.join(REPO, "scripts", "results", "printed_beside.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    printed = os.path.dirname(path)
+    assert module.beside(os.path.dirname(printed), printed) == open(path).read()
+
+
 def test_archive_holds_what_the_cells_hold(tiny):
     res, arc = ex.load(tiny), archive.load(os.path.join(tiny, archive.FILE))
     for a in res.labels:

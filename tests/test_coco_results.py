@@ -132,3 +132,19 @@ def test_edmo_report_rebuilds_the_tables_from_the_archive_alone(tmp_path, capsys
 
 def _pack_fraction(rt, d_index):
     return float(np.mean(rt[:, d_index] > 0))
+
+
+def test_coco_data_is_never_written_through_a_link(tmp_path):
+    """A planted link in a COCO folder (to a folder or a file outside) is refused and
+    nothing outside changes (the writer goes through experiments/files.py)."""
+    rng = np.random.default_rng(0)
+    run = coco.Run(1, 2, 1, 0.0, *_trace(rng, 2, 0.0, 0.1))
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    for planted in ("data_f1", "bbobexp_f1.info"):
+        folder = tmp_path / f"exdata-{planted}"
+        folder.mkdir()
+        os.symlink(outside if planted == "data_f1" else outside / "x.info", folder / planted)
+        with pytest.raises(ValueError, match="link"):
+            coco.write(str(folder), "alg", [run])
+        assert os.listdir(outside) == []

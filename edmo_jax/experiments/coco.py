@@ -60,6 +60,7 @@ from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
+from edmo_jax.experiments import files
 from problems.bbob.targets import PRECISION, log_level
 
 LIN_PRECISION = 1e5  # COCO's lin_target_precision
@@ -230,7 +231,8 @@ def write(folder: str, alg_id: str, runs: Iterable[Run], comment: str = "",
           suite: str = "bbob", version: str = "") -> List[str]:
     """Write the runs of one algorithm into `folder` in COCO's format (see the module
     docstring) and return the paths written. Runs are grouped by function and
-    dimension, in the order given; existing files of the same names are replaced."""
+    dimension, in the order given; existing files of the same names are replaced
+    (`files.write`: inside `folder`, never through a link, whole files)."""
     if not alg_id or "'" in alg_id or "\n" in alg_id:
         raise ValueError(f"coco: the algorithm id must be a non-empty line without "
                          f"quotes, got {alg_id!r}")
@@ -242,7 +244,6 @@ def write(folder: str, alg_id: str, runs: Iterable[Run], comment: str = "",
     written = []
     for function, by_dim in groups.items():
         data_dir = os.path.join(folder, f"data_f{function}")
-        os.makedirs(data_dir, exist_ok=True)
         blocks = []
         for dim, dim_runs in by_dim.items():
             name = f"bbobexp_f{function}_DIM{dim}"
@@ -255,18 +256,14 @@ def write(folder: str, alg_id: str, runs: Iterable[Run], comment: str = "",
                 entries.append(f"{run.instance}:{int(evals[-1])}|{errors[-1]:.1e}")
             for ext, blocks_of in ((".dat", dat), (".tdat", tdat)):
                 path = os.path.join(data_dir, name + ext)
-                with open(path, "w") as fh:
-                    fh.write("".join(blocks_of))
-                written.append(path)
+                written.append(files.write(path, "".join(blocks_of), folder))
             header = (f"suite = '{suite}', funcId = {function}, DIM = {dim}, Precision = "
                       f"{PRECISION:.3e}, algId = '{alg_id}', coco_version = '{version}', "
                       "logger = 'bbob', data_format = 'bbob-new2'")
             blocks.append(f"{header}\n% {comment}\ndata_f{function}/{name}.dat, "
                           + ", ".join(entries))
         path = os.path.join(folder, f"bbobexp_f{function}.info")
-        with open(path, "w") as fh:
-            fh.write("\n".join(blocks))
-        written.append(path)
+        written.append(files.write(path, "\n".join(blocks), folder))
     return written
 
 

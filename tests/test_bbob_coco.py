@@ -344,3 +344,26 @@ def test_run_checks_and_instance_ranges(tmp_path):
     errors = np.array([50.0, 40.0, 39.9, 3.0, 3.0, 2.9, 1e-9])
     assert coco.target_lines(errors) == [0, 1, 3, 6]
     assert list(coco.evaluation_triggers(2, 12)) == [1, 2, 3, 4, 5, 6, 7, 8, 10, 11, 12]
+
+
+def test_an_initialisation_counted_in_several_phases_starts_the_trace(tmp_path):
+    """EDMO as printed evaluates its initial population and then OLOBL's opposite
+    points in `init` (counted as "init" and "olobl"): the trace starts at init's
+    whole count (`init_evals`), so every first hit made there lies within it."""
+    from edmo_jax import edmo
+    from edmo_jax.experiments import execute, sweep as ex
+    one = ex.Sweep(suite="bbob", dims=(2,), functions=(1,), algorithms=("EDMO",), runs=1,
+                   budget=ex.Budget(pop_size=10, evals_per_dim=150), seed=0,
+                   problem_options=(("instance", 1),))
+    root = str(tmp_path / "edmo")
+    execute.run(one, root, progress=False)
+    res = results.load(root)
+    (run,) = coco.runs_from_results(res, "EDMO")
+    cfg = edmo.Config(pop_size=10, max_evals=300)
+    arrays, _ = res.cell("EDMO", 1, 2)
+    n_init = edmo.init_evals(cfg, 2)
+    assert n_init > arrays["evals_by_phase"][0, 0]  # init's count is not the init phase's
+    at = run.evals.tolist().index(n_init)  # the end of the initialisation, with its best
+    assert run.best[at] == arrays["initial_best"][0]
+    hits = arrays["target_evals"][0]
+    assert np.any((hits > arrays["evals_by_phase"][0, 0]) & (hits <= n_init))  # in OLOBL's

@@ -86,8 +86,10 @@ def run_from_result(function: int, dim: int, instance: int, fopt: float, curve, 
                     initial_best: float, init_evals: int, target_evals=None,
                     target_values=None, targets=None) -> Run:
     """A `Run` from one run's `Result` arrays (`curve`, `evals` per iteration,
-    `initial_best`) and the evaluations of its initialisation (the `init` phase of
-    `Result.evals_by_phase`), which go in front, merged with the first hits of the
+    `initial_best`) and the evaluations of its initialisation (the module's
+    `init_evals`; for most algorithms the `init` phase of `Result.evals_by_phase`,
+    for EDMO with OLOBL on the initial population more), which go in front, merged
+    with the first hits of the
     problem's `targets` (`target_evals`, `target_values`; None: the iterations
     alone). Arrays read from disk are checked: a trace that is not a run's, or hits
     that are not the first reaching their targets in it, are a ValueError."""
@@ -350,12 +352,14 @@ def runs_from_results(res, label: str) -> List[Run]:
     """The runs of algorithm `label` in a bbob results directory (`results.load`)."""
     from edmo_jax import algorithms
     from edmo_jax.experiments.programs import TARGET_ARRAYS
-    algorithm = {a["label"]: a["algorithm"] for a in res.spec["algorithms"]}[label]
-    init = algorithms.get(algorithm).phases.index("init")
+    algo = algorithms.get({a["label"]: a["algorithm"] for a in res.spec["algorithms"]}[label])
     instance = int(dict(res.problem_options)["instance"])
     out = []
     for function, dim in res.problems:
-        arrays, _ = res.cell(label, function, dim)
+        arrays, meta = res.cell(label, function, dim)
+        # the evaluations before the first iteration: init's, which may count in other
+        # phases too (EDMO's OLOBL on the initial population counts as "olobl")
+        init_evals = algo.mod.init_evals(algo.config(**meta["config"]), dim)
         problem = res.problem(function, dim)
         targets = None if problem.targets is None else np.asarray(problem.targets)
         hits = [arrays.get(name) for name in TARGET_ARRAYS]
@@ -372,7 +376,8 @@ def runs_from_results(res, label: str) -> List[Run]:
         for r in range(runs):
             out.append(run_from_result(
                 function, dim, instance, problem.optimum, arrays["curve"][r],
-                arrays["evals"][r], arrays["initial_best"][r], arrays["evals_by_phase"][r, init],
+                arrays["evals"][r], arrays["initial_best"][r],
+                min(init_evals, int(arrays["n_evals"][r])),
                 *([None, None] if targets is None else [h[r] for h in hits]), targets=targets))
     return out
 

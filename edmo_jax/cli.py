@@ -394,9 +394,7 @@ def _study_report(arc, args) -> int:
                          "report with the study's own command (for the readings study: "
                          "python scripts/results/readings_study.py --from-archive "
                          f"{os.path.dirname(arc.root) or '.'})")
-    given = [f for f, v in (("--reference", args.reference), ("--note", args.note),
-                            ("--partial", args.partial), ("--per-function",
-                                                          args.per_function)) if v]
+    given = _sweep_report_options(args)
     if given:
         raise ValueError(f"{' '.join(given)}: options of a sweep's report; {arc.root} is the "
                          f"{arc.kind} study's archive (edmo report {arc.root} rebuilds it)")
@@ -413,10 +411,21 @@ def _study_report(arc, args) -> int:
     return 0
 
 
+def _sweep_report_options(args) -> list:
+    """The options given that only a sweep's report reads."""
+    return [f for f, v in (("--reference", args.reference), ("--note", args.note),
+                           ("--partial", args.partial), ("--per-function",
+                                                         args.per_function)) if v]
+
+
 def cmd_report(args) -> int:
     from edmo_jax.experiments import coco_results, report
     page = coco_results.locate(args.dir)
     if page is not None:  # a bbob page's archive: its tables, rebuilt from it alone
+        given = _sweep_report_options(args)
+        if given:
+            raise ValueError(f"{' '.join(given)}: options of a sweep's report; {page} is a "
+                             "bbob page's archive, whose report takes DIR and --out only")
         out = args.out or os.path.dirname(os.path.abspath(page))
         written = coco_results.write_report(coco_results.load(page), out)
         print(f"report: {written[0]} (bbob tables from {page})")

@@ -128,6 +128,11 @@ def test_edmo_report_rebuilds_the_tables_from_the_archive_alone(tmp_path, capsys
     assert f"| fast | {fast:.2f} |" in report
     assert cli.main(["report", str(page), "--out", str(tmp_path / "elsewhere")]) == 0
     assert (tmp_path / "elsewhere" / "report.md").read_text() == report
+    capsys.readouterr()
+    assert cli.main(["report", str(page), "--partial", "--out", str(tmp_path / "no")]) == 2
+    err = capsys.readouterr().err
+    assert "--partial: options of a sweep's report" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "no").exists()
 
 
 def _pack_fraction(rt, d_index):

@@ -59,9 +59,6 @@ def run_problem(cma, problem, budget: int, seed: int) -> int:
 
 
 def main(argv=None) -> int:
-    import cma  # the "compare" extra
-    import cocoex
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--dims", type=int, nargs="+", default=[2, 3, 5, 10, 20])
     ap.add_argument("--instances", default="1-15")
@@ -70,6 +67,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="exdata", help="folder for <out>/pycma")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
+    try:  # after parsing, so that --help answers without the optional extras
+        import cma  # the "compare" extra
+        import cocoex
+    except ImportError as e:
+        raise SystemExit(f"{e.name} is missing: pip install -e \".[compare]\" cocoex") from None
     instances = parse_instances(args.instances)
     suite = cocoex.Suite("bbob", "instances: " + ",".join(map(str, instances)),
                          "dimensions: " + ",".join(map(str, args.dims)) +

@@ -8,6 +8,7 @@ import glob
 import importlib.util
 import io
 import os
+import re
 import shutil
 import zipfile
 
@@ -182,14 +183,20 @@ BESIDE = sorted(glob.glob(os.path.join(REPO, "docs", "results", "*", "printed", 
 
 @pytest.mark.parametrize("path", BESIDE)
 def test_printed_edmo_beside_a_page_rebuilds_from_the_archives(path):
-    """scripts/results/printed_beside.py, from the page's and the printed EDMO's
-    archives alone (it also checks that the runs are paired)."""
+    """scripts/results/printed_beside.py, by the command the file names, from the
+    page's and the printed EDMO's archives alone (it also checks that the runs are
+    paired)."""
     spec = importlib.util.spec_from_file_location(
         "printed_beside", os.path.join(REPO, "scripts", "results", "printed_beside.py"))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    printed = os.path.dirname(path)
-    assert module.beside(os.path.dirname(printed), printed) == open(path).read()
+    text = open(path).read()
+    command = re.search(r"Written by `python scripts/results/printed_beside.py ([^`]*)`", text)
+    args = module.parse(command.group(1).split())
+    assert os.path.dirname(path) in (os.path.join(REPO, args.printed),
+                                     os.path.join(REPO, args.page, "printed"))
+    assert module.beside(os.path.join(REPO, args.page), os.path.join(REPO, args.printed),
+                         args.against) == text
 
 
 def test_archive_holds_what_the_cells_hold(tiny):

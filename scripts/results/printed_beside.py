@@ -39,68 +39,100 @@ def _printed_readings(arc) -> None:
             raise SystemExit(f"{arc.root}: EDMO at F{f} D{d} is not EDMO as printed ({wrong})")
 
 
-def beside(page: str, printed: str) -> str:
+AGAINST = ("EDMO", "DMO")
+
+
+def _name(label: str) -> str:
+    """A page column as the table names it: its `EDMO` holds EDMO-guided's readings."""
+    return "EDMO-guided" if label == "EDMO" else label
+
+
+def _and(names) -> str:
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def beside(page: str, printed: str, against=AGAINST) -> str:
     from edmo_jax.experiments import archive, stats
     a = archive.load(os.path.join(page, archive.FILE))
     b = archive.load(os.path.join(printed, archive.FILE))
     _printed_readings(b)
-    rows, vs_guided, vs_dmo = [], [], []
-    evals = {"EDMO-guided": [], "EDMO as printed": [], "DMO": []}
+    names = [_name(x) for x in against]
+    rows, tallies = [], {x: [] for x in against}
+    evals = {names[0]: [], "EDMO as printed": [], **{n: [] for n in names[1:]}}
     for f, d in b.problems:
-        keys_a = a.cell("EDMO", f, d)[1]["keys_sha256"]
-        keys_b = b.cell("EDMO", f, d)[1]["keys_sha256"]
-        if keys_a != keys_b:
+        keys = b.cell("EDMO", f, d)[1]["keys_sha256"]
+        if any(a.cell(x, f, d)[1]["keys_sha256"] != keys for x in against):
             raise SystemExit(f"F{f} D{d}: the runs are not paired (run keys differ)")
-        guided, dmo = a.errors("EDMO", f, d), a.errors("DMO", f, d)
         ours = b.errors("EDMO", f, d)
-        g = stats.compare(ours, guided, paired=True)
-        m = stats.compare(ours, dmo, paired=True)
-        vs_guided.append(g.sign)
-        vs_dmo.append(m.sign)
-        evals["EDMO-guided"].append(np.mean(a.n_evals("EDMO", f, d)))
         evals["EDMO as printed"].append(np.mean(b.n_evals("EDMO", f, d)))
-        evals["DMO"].append(np.mean(a.n_evals("DMO", f, d)))
-        rows.append(f"| F{f} | {np.mean(ours):.3e} | {np.mean(guided):.3e} | {g.sign} "
-                    f"({g.p_value:.2g}) | {np.mean(dmo):.3e} | {m.sign} ({m.p_value:.2g}) |")
+        row = f"| F{f} | {np.mean(ours):.3e} |"
+        for x, n in zip(against, names):
+            theirs = a.errors(x, f, d)
+            verdict = stats.compare(ours, theirs, paired=True)
+            tallies[x].append(verdict.sign)
+            evals[n].append(np.mean(a.n_evals(x, f, d)))
+            row += f" {np.mean(theirs):.3e} | {verdict.sign} ({verdict.p_value:.2g}) |"
+        rows.append(row)
     spec = b.spec
     budget = spec["budget"]
+    command = (f"python scripts/results/printed_beside.py --page {os.path.relpath(page, ROOT)} "
+               f"--printed {os.path.relpath(printed, ROOT)}"
+               + ("" if tuple(against) == AGAINST else f" --against {' '.join(against)}")
+               + " --write")
+    columns = " and ".join if len(against) == 2 else ", ".join
     lines = [
-        f"# EDMO as printed beside EDMO-guided and DMO: {spec['suite']}, D = "
+        f"# EDMO as printed beside {_and(names)}: {spec['suite']}, D = "
         f"{', '.join(map(str, b.dims))}", "",
-        f"Written by `python scripts/results/printed_beside.py --page {os.path.relpath(page, ROOT)} "
-        f"--printed {os.path.relpath(printed, ROOT)} --write` from the two archives alone.",
+        f"Written by `{command}` from the two archives alone.",
         f"EDMO as printed (`edmo.Config()`): this folder's archive (`edmo report` "
-        f"rebuilds its report), code {_codes(b)}. EDMO-guided and DMO: the page's "
-        f"columns `EDMO` (EDMO-guided's readings) and `DMO`, code {_codes(a)}. "
+        f"rebuilds its report), code {_codes(b, ('EDMO',))}. {_and(names)}: the page's "
+        "columns " + columns([f"`{x}`" + (" (EDMO-guided's readings)" if x == "EDMO" else "")
+                              for x in against])
+        + f", code {_codes(a, against)}. "
         f"Budget: N = {budget.get('pop_size')}, "
         + (f"T = {budget['max_iters']} iterations" if budget.get("max_iters") else
            f"{budget.get('evals_per_dim')} x D evaluations")
         + f", {spec['runs']} paired runs (the same run keys, checked). Errors are f - f*; "
         "verdicts: Wilcoxon signed-rank on the paired runs, alpha = 0.05, '+' EDMO as "
         "printed better (p in brackets).", "",
-        "| F | EDMO as printed, mean | EDMO-guided, mean | printed vs guided | DMO, mean | "
-        "printed vs DMO |",
-        "|---|---|---|---|---|---|", *rows, "",
-        f"EDMO as printed against EDMO-guided: {stats.tally(vs_guided)} (+/=/-); against "
-        f"DMO: {stats.tally(vs_dmo)}. Mean evaluations per run, over the functions: "
+        "| F | EDMO as printed, mean | " + " | ".join(
+            f"{n}, mean | printed vs {'guided' if x == 'EDMO' else n}"
+            for x, n in zip(against, names)) + " |",
+        "|---|---|" + "---|---|" * len(against), *rows, "",
+        "EDMO as printed against " + "; against ".join(
+            f"{n}: {stats.tally(tallies[x])}" + (" (+/=/-)" if i == 0 else "")
+            for i, (x, n) in enumerate(zip(against, names)))
+        + ". Mean evaluations per run, over the functions: "
         + ", ".join(f"{k} {np.mean(v):,.0f}" for k, v in evals.items()) + ".", ""]
     return "\n".join(lines)
 
 
-def _codes(arc) -> str:
+def _codes(arc, labels) -> str:
     return ", ".join(sorted({c.get("code", "unknown") for c in arc.manifest["cells"].values()
-                             if c.get("label") == "EDMO"}))
+                             if c.get("label") in labels}))
 
 
-def main(argv=None) -> int:
+def parse(argv=None) -> argparse.Namespace:
+    """The command line (also the one a beside.md names: tests/test_archive.py)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--page", required=True, help="the committed sweep page")
     ap.add_argument("--printed", required=True, help="the printed EDMO's report folder")
-    ap.add_argument("--write", action="store_true", help="write <printed>/beside.md")
-    args = ap.parse_args(argv)
-    text = beside(os.path.abspath(args.page), os.path.abspath(args.printed))
+    ap.add_argument("--against", nargs="+", default=list(AGAINST),
+                    help="the page's columns to set beside it (default: EDMO DMO)")
+    ap.add_argument("--write", action="store_true",
+                    help="write beside.md in --printed, or with --against other columns, "
+                         "in <page>/printed/")
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    text = beside(os.path.abspath(args.page), os.path.abspath(args.printed), args.against)
     if args.write:
-        with open(os.path.join(args.printed, "beside.md"), "w") as fh:
+        folder = (args.printed if tuple(args.against) == AGAINST
+                  else os.path.join(args.page, "printed"))
+        os.makedirs(folder, exist_ok=True)
+        with open(os.path.join(folder, "beside.md"), "w") as fh:
             fh.write(text)
     print(text)
     return 0

@@ -84,9 +84,9 @@ def beside(page: str, printed: str, against=AGAINST) -> str:
         f"# EDMO as printed beside {_and(names)}: {spec['suite']}, D = "
         f"{', '.join(map(str, b.dims))}", "",
         f"Written by `{command}` from the two archives alone.",
-        f"EDMO as printed (`edmo.Config()`): this folder's archive (`edmo report` "
-        f"rebuilds its report), code {_codes(b, ('EDMO',))}. {_and(names)}: the page's "
-        "columns " + columns([f"`{x}`" + (" (EDMO-guided's readings)" if x == "EDMO" else "")
+        f"EDMO as printed (`edmo.Config()`): the archive in {os.path.relpath(printed, ROOT)} "
+        f"(`edmo report` rebuilds its report), code {_codes(b, ('EDMO',))}. "
+        f"{_and(names)}: the page's columns " + columns([f"`{x}`" + (" (EDMO-guided's readings)" if x == "EDMO" else "")
                               for x in against])
         + f", code {_codes(a, against)}. "
         f"Budget: N = {budget.get('pop_size')}, "

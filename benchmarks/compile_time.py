@@ -14,6 +14,7 @@ sweep cell is compiled with on CPU), and the run time of 30 runs under each
     python benchmarks/compile_time.py --iters 100          # writes its section of docs/benchmarks.md
     python benchmarks/compile_time.py --algorithms EDMO --no-write
     python benchmarks/compile_time.py --option-study --iters 50   # its own section
+    python benchmarks/compile_time.py --objective-share           # its own section
 
 `--option-study` compiles the F5 cell program of each algorithm with the sweep
 options and with each candidate of `OPTION_CANDIDATES` added, in turn, with JAX's
@@ -21,6 +22,14 @@ in-memory caches cleared before each compilation (lowering not timed); reports t
 median compile time, the run time (alternating calls) and whether the outputs are
 bit for bit those of the sweep options, and, for each candidate, whether the small
 programs of `SMALL_CHECK` (the DMO family and PSO at D = 10) are bit for bit too.
+
+`--objective-share` bounds what fewer objective call sites could save: the F5 cell
+program of each algorithm compiled as it is, with the objective made almost free
+(`sum(x)`, and the sphere `sum(x^2)`, over the same box), and on the 29-function
+bundle (sweep options, caches cleared before each, median of --compile-repeats).
+A program that compiles as long on `sum(x)` as on F5 spends its compile time on the
+algorithm, which no arrangement of the call sites shortens; the bundle's excess over
+F5 is the objective bodies inlined at every site.
 
 Timings on a loaded machine are noisy; compare rows of one run of the script.
 """
@@ -168,6 +177,42 @@ def main_option_study(args) -> None:
     print(body)
 
 
+def objective_share(labels, iters: int, compile_repeats: int) -> str:
+    f5 = problems.make("cec2017", 5, D)
+    box = (np.asarray(f5.lower), np.asarray(f5.upper))
+    fns = [p.function for p in problems.suite("cec2017", D)]
+    variants = (("sum(x)", problems.from_function(lambda x: x.sum(), *box)),
+                ("sphere", problems.from_function(lambda x: (x * x).sum(), *box)),
+                ("F5", f5),
+                (f"bundle of {len(fns)}, at F5",
+                 sweep.bundle([problems.make("cec2017", f, D) for f in fns])[fns.index(5)]))
+    lines = ["| algorithm | " + " | ".join(f"compile on {n} (s)" for n, _ in variants)
+             + " | bundle / F5 |", "|---|" + "---:|" * (len(variants) + 1)]
+    for label in labels:
+        algo = algorithms.get(label)
+        program = programs.cell_program(algo, algo.config(pop_size=POP, max_iters=iters))
+        kd = sweep.run_keys(0, "cec2017", 5, D, RUNS)
+        times = []
+        for name, problem in variants:
+            took = []
+            for _ in range(compile_repeats):
+                jax.clear_caches()
+                lowered = jax.jit(program).lower(kd, problem)
+                t0 = time.perf_counter()
+                lowered.compile(compiler_options=distributed.CPU_COMPILER_OPTIONS)
+                took.append(time.perf_counter() - t0)
+            times.append(statistics.median(took))
+            print(f"{label:8s} {name:22s} compile {times[-1]:6.2f} s", flush=True)
+        lines.append(f"| {label} | " + " | ".join(f"{t:.2f}" for t in times)
+                     + f" | {times[3] / times[2]:.1f}x |")
+    return "\n".join(lines) + (
+        f"\n\nD = {D}, N = {POP}, T = {iters}, {RUNS} vmapped runs, float64, sweep options, "
+        f"{jax.devices()[0].device_kind}, jax {jax.__version__}; median of {compile_repeats} "
+        f"compilations, in-memory caches cleared before each. `python benchmarks/compile_time.py "
+        f"--objective-share --algorithms {' '.join(labels)} --iters {iters} --compile-repeats "
+        f"{compile_repeats}`\n")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algorithms", nargs="+", default=["EDMO", "DMO", "PSO", "CMA-ES"])
@@ -178,8 +223,18 @@ def main() -> None:
     ap.add_argument("--option-study", action="store_true",
                     help="compile and run time of OPTION_CANDIDATES (see the docstring)")
     ap.add_argument("--compile-repeats", type=int, default=2)
+    ap.add_argument("--objective-share", action="store_true",
+                    help="compile time on an almost free objective, F5 and the bundle")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
+    if args.objective_share:
+        labels = (["EDMO", "DMO", "CMA-ES", "L-SHADE"]
+                  if args.algorithms == ap.get_default("algorithms") else args.algorithms)
+        body = objective_share(labels, args.iters, args.compile_repeats)
+        if not args.no_write:
+            write_section("compile-objective-share", "#### The objective's share of "
+                          "compile time", body)
+        return print(body)
     if args.option_study:
         if args.algorithms == ap.get_default("algorithms"):
             args.algorithms = ["EDMO", "DMO"]

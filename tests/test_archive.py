@@ -178,7 +178,8 @@ def test_committed_bbob_page_rebuilds_identically(folder, tmp_path):
             assert a.read() == b.read(), f"{folder}/{name} differs"
 
 
-BESIDE = sorted(glob.glob(os.path.join(REPO, "docs", "results", "*", "printed", "beside.md")))
+BESIDE = sorted(glob.glob(os.path.join(REPO, "docs", "results", "**", "printed", "beside.md"),
+                          recursive=True))
 
 
 @pytest.mark.parametrize("path", BESIDE)

@@ -90,8 +90,9 @@ def beside(page: str, printed: str, against=AGAINST) -> str:
                               for x in against])
         + f", code {_codes(a, against)}. "
         f"Budget: N = {budget.get('pop_size')}, "
-        + (f"T = {budget['max_iters']} iterations" if budget.get("max_iters") else
-           f"{budget.get('evals_per_dim')} x D evaluations")
+        + (f"{budget['evals_per_dim']} x D evaluations" if budget.get("evals_per_dim") else
+           f"{budget['max_evals']} evaluations" if budget.get("max_evals") else
+           f"T = {budget['max_iters']} iterations")
         + f", {spec['runs']} paired runs (the same run keys, checked). Errors are f - f*; "
         "verdicts: Wilcoxon signed-rank on the paired runs, alpha = 0.05, '+' EDMO as "
         "printed better (p in brackets).", "",

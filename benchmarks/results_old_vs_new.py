@@ -13,7 +13,7 @@ each reading that differs from this checkout's preset named (`NAME[field=value]`
 so a changed default reading (a results change of its own, documented where it was
 made) is not counted here. Algorithms the other commit lacks are listed.
 Writes the `results-old-vs-new`
-section of docs/benchmarks.md unless --no-write; exit status 1 when an algorithm's
+section of docs/results/README.md unless --no-write; exit status 1 when an algorithm's
 errors differ significantly on more than --most (2) of the functions.
 """
 
@@ -23,6 +23,7 @@ import argparse
 import dataclasses
 import json
 import os
+import pathlib
 import shutil
 import subprocess
 import sys
@@ -152,7 +153,8 @@ def main() -> int:
     if not args.no_write:
         from doc_sections import write_section
         write_section("results-old-vs-new", "#### Results against the commit before, "
-                      "by their statistics", body)
+                      "by their statistics", body,
+                      path=pathlib.Path(ROOT) / "docs" / "results" / "README.md")
     return 1 if worst > args.most else 0
 
 

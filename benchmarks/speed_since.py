@@ -1,0 +1,135 @@
+"""Compile and run time of this checkout against another commit's, algorithm by
+algorithm: the sweep cell program (`programs.cell_program`, 30 vmapped runs, N = 50)
+on CEC2017 F5, F10 and F21 at D = 30, compiled with the sweep's options.
+
+    python benchmarks/speed_since.py --before 3f622df
+
+Each (commit, algorithm) is measured in a fresh process on its own checkout (the
+other commit in a `git worktree`), the commits alternating, `--repeats` times; per
+function, the compile time and the median of 3 calls of the compiled program. The
+EDMO family is asked at the other commit as `results_old_vs_new.spelled_out` asks
+it (the same readings). Reported: medians over the repeats, and the ratios
+this / other of the run time summed over the three functions. Writes the
+`speed-since` section of docs/benchmarks.md unless --no-write.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from cold_run import git, here_label  # noqa: E402
+from results_old_vs_new import PRESET_CONFIGS, spelled_out  # noqa: E402
+
+FUNCTIONS, D, RUNS, POP = (5, 10, 21), 30, 30, 50
+
+# Runs in the measured checkout: NAME[k=v,...] -> {function: [compile s, run s]}.
+WORKER = r"""
+import json, sys, time
+import jax, numpy as np
+jax.config.update("jax_enable_x64", True)
+import problems
+from edmo_jax import algorithms
+from edmo_jax.experiments import distributed, programs, sweep
+asked, iters, functions = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
+name, _, opts = asked.partition("[")
+options = {}
+for item in filter(None, opts.rstrip("]").split(",")):
+    k, v = item.split("=", 1)
+    options[k] = {"True": True, "False": False}.get(v, v)
+    try:
+        options[k] = float(v) if "." in v else int(v)
+    except ValueError:
+        pass
+algo = algorithms.get(name)
+program = programs.cell_program(algo, algo.config(pop_size=%d, max_iters=iters, **options))
+out = {}
+for f in functions:
+    p = problems.make("cec2017", f, %d)
+    kd = sweep.run_keys(0, "cec2017", f, %d, %d)
+    lowered = jax.jit(program).lower(kd, p)
+    t0 = time.perf_counter()
+    exe = lowered.compile(compiler_options=distributed.CPU_COMPILER_OPTIONS)
+    compile_s = time.perf_counter() - t0
+    jax.block_until_ready(exe(kd, p))
+    runs = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        jax.block_until_ready(exe(kd, p))
+        runs.append(time.perf_counter() - t0)
+    out[f] = [compile_s, float(np.median(runs))]
+print(json.dumps(out))
+""" % (POP, D, D, RUNS)
+
+
+def measure(checkout: str, asked: str, iters: int) -> dict:
+    done = subprocess.run([sys.executable, "-c", WORKER, asked, str(iters),
+                           json.dumps(FUNCTIONS)], cwd=checkout, check=True, text=True,
+                          capture_output=True, env=dict(os.environ, PYTHONPATH=checkout,
+                                                        JAX_PLATFORMS="cpu"))
+    return {int(k): v for k, v in json.loads(done.stdout.strip().splitlines()[-1]).items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--before", required=True, help="the commit to compare with")
+    ap.add_argument("--algorithms", nargs="+", default=["DMO", "EDMO-guided"])
+    ap.add_argument("--iters", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args()
+    before = git("rev-parse", "--short", args.before)
+    here = here_label()
+    scratch = tempfile.mkdtemp(prefix="edmo-speed-since-")
+    old = os.path.join(scratch, "before")
+    git("worktree", "add", "--detach", old, before)
+    rows = {}
+    try:
+        configs = json.loads(subprocess.run(
+            [sys.executable, "-c", PRESET_CONFIGS], cwd=old, check=True, text=True,
+            capture_output=True, env=dict(os.environ, PYTHONPATH=old)).stdout)
+        for _ in range(args.repeats):
+            for name in args.algorithms:
+                for tag, checkout, asked in ((before, old, spelled_out(name, configs)),
+                                             (here, ROOT, name)):
+                    got = measure(checkout, asked, args.iters)
+                    rows.setdefault((name, tag), []).append(got)
+                    print(name, tag, got, flush=True)
+    finally:
+        git("worktree", "remove", "--force", old)
+        shutil.rmtree(scratch, ignore_errors=True)
+    lines = ["| algorithm | code | " + " | ".join(f"F{f} compile / run (s)" for f in FUNCTIONS)
+             + " | run summed, this / other |", "|---|---|" + "---:|" * (len(FUNCTIONS) + 1)]
+    for name in args.algorithms:
+        summed = {}
+        for tag in (before, here):
+            med = {f: [statistics.median(r[f][i] for r in rows[(name, tag)]) for i in (0, 1)]
+                   for f in FUNCTIONS}
+            summed[tag] = sum(m[1] for m in med.values())
+            cells = " | ".join(f"{c:.2f} / {r:.3f}" for c, r in med.values())
+            ratio = f"{summed[here] / summed[before]:.2f}x" if tag == here else ""
+            lines.append(f"| {name} | {tag} | {cells} | {ratio} |")
+    body = "\n".join(lines) + (
+        f"\n\nCEC2017, D = {D}, N = {POP}, T = {args.iters}, {RUNS} vmapped runs, float64, the "
+        f"sweep's options; each (commit, algorithm) in a fresh process, alternating, medians "
+        f"of {args.repeats}; run: median of 3 calls. `python benchmarks/speed_since.py "
+        f"--before {args.before}`\n")
+    print(body)
+    if not args.no_write:
+        from doc_sections import write_section
+        write_section("speed-since", "#### Compile and run time against the commit before",
+                      body)
+
+
+if __name__ == "__main__":
+    main()

@@ -18,14 +18,14 @@ import argparse
 import json
 import os
 import resource
-import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
+
+from checkouts import here_label, other_commit
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -59,17 +59,6 @@ def same_cells(a: str, b: str) -> bool:
     return True
 
 
-def git(*args: str) -> str:
-    return subprocess.run(["git", "-C", ROOT, *args], check=True, capture_output=True,
-                          text=True).stdout.strip()
-
-
-def here_label() -> str:
-    """This checkout's short commit, with "+" when tracked files are modified."""
-    return git("rev-parse", "--short", "HEAD") + ("+" if git("status", "--porcelain",
-                                                             "--untracked-files=no") else "")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--before", required=True, help="the commit to compare with")
@@ -78,14 +67,10 @@ def main() -> None:
     ap.add_argument("--run-args", default="", help="more `edmo run` arguments (a smoke test: "
                     "'--runs 2 --iters 5 --algorithms DMO PSO'); the section is then not written")
     args = ap.parse_args()
-    before = git("rev-parse", "--short", args.before)
     here = here_label()
-    scratch = tempfile.mkdtemp(prefix="edmo-cold-")
-    old = os.path.join(scratch, "before")
-    git("worktree", "add", "--detach", old, before)
-    rows = {before: [], here: []}
-    identical = True
-    try:
+    with other_commit(args.before, "edmo-cold-") as (before, old, scratch):
+        rows = {before: [], here: []}
+        identical = True
         for r in range(args.repeats):
             for name, checkout in ((before, old), (here, ROOT)):
                 res = cold_run(checkout, scratch, f"{name}-{r}", args.run_args.split())
@@ -93,9 +78,6 @@ def main() -> None:
                 print(f"{name} repeat {r}: wall {res['wall']:.1f} s, compile {res['compile']:.1f} s, "
                       f"run {res['run']:.1f} s, cpu {res['cpu']:.1f} s", flush=True)
             identical &= same_cells(rows[before][-1]["out"], rows[here][-1]["out"])
-    finally:
-        git("worktree", "remove", "--force", old)
-        shutil.rmtree(scratch, ignore_errors=True)
     load = os.getloadavg()[0]
     lines = ["| code | cells | wall (s) | compile, summed over cells (s) | run, summed (s) | "
              "CPU time (s) |", "|---|---:|---:|---:|---:|---:|"]

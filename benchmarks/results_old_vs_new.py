@@ -24,10 +24,8 @@ import dataclasses
 import json
 import os
 import pathlib
-import shutil
 import subprocess
 import sys
-import tempfile
 
 import numpy as np
 
@@ -35,7 +33,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from cold_run import git, here_label  # noqa: E402
+from checkouts import here_label, other_commit  # noqa: E402
 
 BUDGET = ["--suite", "cec2020", "--dims", "10", "--runs", "30", "--pop", "30",
           "--iters", "200"]
@@ -124,12 +122,8 @@ def main() -> int:
     args = ap.parse_args()
     from edmo_jax import algorithms
     names = args.algorithms or list(algorithms.available())
-    before = git("rev-parse", "--short", args.before)
     here = here_label()
-    scratch = tempfile.mkdtemp(prefix="edmo-old-new-")
-    old = os.path.join(scratch, "before")
-    git("worktree", "add", "--detach", old, before)
-    try:
+    with other_commit(args.before, "edmo-old-new-") as (before, old, scratch):
         def at_before(code):
             return subprocess.run([sys.executable, "-c", code], check=True, text=True,
                                   capture_output=True, cwd=old, env=dict(os.environ, PYTHONPATH=old)
@@ -143,9 +137,6 @@ def main() -> int:
         before_out = sweep(old, scratch, before, [asked for _, asked in pairs])
         here_out = sweep(ROOT, scratch, "here", [n for n, _ in pairs])
         rows = compare(before_out, here_out, pairs)
-    finally:
-        git("worktree", "remove", "--force", old)
-        shutil.rmtree(scratch, ignore_errors=True)
     body = summary(rows, before, here, missing, args.most,
                    f"python benchmarks/results_old_vs_new.py --before {args.before}")
     worst = max(len(sig) for _, sig, _, _ in rows)

@@ -18,17 +18,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from cold_run import git, here_label  # noqa: E402
+from checkouts import here_label, other_commit  # noqa: E402
 from results_old_vs_new import PRESET_CONFIGS, spelled_out  # noqa: E402
 
 FUNCTIONS, D, RUNS, POP = (5, 10, 21), 30, 30, 50
@@ -88,13 +86,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
-    before = git("rev-parse", "--short", args.before)
     here = here_label()
-    scratch = tempfile.mkdtemp(prefix="edmo-speed-since-")
-    old = os.path.join(scratch, "before")
-    git("worktree", "add", "--detach", old, before)
     rows = {}
-    try:
+    with other_commit(args.before, "edmo-speed-since-") as (before, old, _):
         configs = json.loads(subprocess.run(
             [sys.executable, "-c", PRESET_CONFIGS], cwd=old, check=True, text=True,
             capture_output=True, env=dict(os.environ, PYTHONPATH=old)).stdout)
@@ -105,9 +99,6 @@ def main() -> None:
                     got = measure(checkout, asked, args.iters)
                     rows.setdefault((name, tag), []).append(got)
                     print(name, tag, got, flush=True)
-    finally:
-        git("worktree", "remove", "--force", old)
-        shutil.rmtree(scratch, ignore_errors=True)
     lines = ["| algorithm | code | " + " | ".join(f"F{f} compile / run (s)" for f in FUNCTIONS)
              + " | run summed, this / other |", "|---|---|" + "---:|" * (len(FUNCTIONS) + 1)]
     for name in args.algorithms:

@@ -164,6 +164,18 @@ def _row(text, label, function):
     raise AssertionError(f"no row {label} {function}")
 
 
+def _summary(text, label):
+    """The cells of `label`'s row of the summary table (median ratio first)."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines)
+                 if line.startswith("| Algorithm | median ours/paper | ours lower | within"))
+    for line in lines[start + 2:]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0] == label:
+            return cells
+    raise AssertionError(f"no summary row {label}")
+
+
 def test_paper_error_and_ratio():
     # the paper prints 5 significant digits: 9.0000E+02 is 900 to within 0.005
     assert report.paper_error(900.0, 900.0) == (0.0, 0.005)
@@ -200,9 +212,10 @@ def test_comparison_on_errors_with_ratios_and_flag(cec2020):
     assert "7.1916E+02" not in text  # never the biased f
     # F1 is a suspect row of Table 7: shown, not counted
     assert _row(text, "EDMO", "CEC2020-F1")[5] == "suspect row"
-    edmo, gsa = _row(text, "EDMO", "2 of 3"), _row(text, "GSA", "1 of 3")
-    assert edmo[2] == "1 of 3" and edmo[3] == "2" and edmo[-1] == ""
-    assert gsa[3] == "1" and gsa[6] == "11.04"    # the paper's own Friedman average
+    edmo, gsa = _summary(text, "EDMO"), _summary(text, "GSA")
+    assert edmo[1:4] == ["2", "1 of 3", "2 of 3"] and edmo[-1] == ""  # median, lower, within
+    assert gsa[1] == "1" and gsa[3] == "1 of 3"
+    assert gsa[6] == "11.04"    # the paper's own Friedman average
     assert gsa[-1] == "**ours differs by more than 10x on 2 of 3: to investigate**"
     assert "Caution" not in text  # N = 50, T = 500, 30 runs: the paper's protocol
 
@@ -216,7 +229,8 @@ def test_comparison_of_any_subset(tmp_path):
     assert _row(text, "CMA-ES", "CEC2017-F9")[4:] == ["**—**", "paper at f* (to 5E-03)"]
     assert _row(text, "CMA-ES", "CEC2017-F4")[2:5] == [report.fmt(20.0), report.fmt(23.3),
                                                        "0.858"]
-    assert _row(text, "CMA-ES", "1 of 2")[-1] == ""   # one of two is not most
+    cma = _summary(text, "CMA-ES")
+    assert cma[3] == "1 of 2" and cma[-1] == ""   # one of two is not most
     none = _sweep_with_errors(tmp_path / "none", "cec2017", 30, {"PSO": {4: 1.0}}, runs=2,
                               pop_size=10, max_iters=3)
     assert report.paper_comparison(none, 30) is None

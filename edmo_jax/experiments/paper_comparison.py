@@ -52,7 +52,7 @@ def _paper_table(results, dim: int):
 
 def _paper_agreement(label: str, entries, suite: str) -> tuple:
     """Rows `| label | F | ours | paper | ratio | remark |` of one algorithm, and its
-    summary [label, within, ours lower, median ratio, flag]; `entries`: (function,
+    summary [label, median ratio, ours lower, within, flag]; `entries`: (function,
     our mean error, the paper's Ave, f*, suspect row) per function."""
     rows, ratios = [], []
     counted = within = lower = 0
@@ -73,8 +73,10 @@ def _paper_agreement(label: str, entries, suite: str) -> tuple:
     far = counted - within
     flag = (f"**ours differs by more than {PAPER_FACTOR:g}x on {far} of {counted}: to "
             "investigate**" if far > counted / 2 else "")
-    return rows, [label, f"{within} of {counted}", f"{lower} of {counted}",
-                  f"{np.median(ratios):.3g}" if ratios else "—", flag]
+    # the ratio of errors first: "within 10x" says little alone (the paper's own columns
+    # lie within 10x of one another on many functions: headline_checks.py --part spread)
+    return rows, [label, f"{np.median(ratios):.3g}" if ratios else "—",
+                  f"{lower} of {counted}", f"{within} of {counted}", flag]
 
 
 def paper_comparison(results, dim: int, summary: Optional[dict] = None) -> Optional[str]:
@@ -128,7 +130,7 @@ def paper_comparison(results, dim: int, summary: Optional[dict] = None) -> Optio
     fp = stats.friedman(np.array(paper_m))
     pf = ({} if results.name in paper_tables.TABLES_BY_PRESET else
           paper_tables.FRIEDMAN.get((results.suite, dim), {}).get("Friedman average", {}))
-    lines += [f"| Algorithm | within {PAPER_FACTOR:g}x | ours lower | median ours/paper | "
+    lines += [f"| Algorithm | median ours/paper | ours lower | within {PAPER_FACTOR:g}x | "
               "Friedman rank among these, ours | paper's | paper's Friedman average (of 15) | |",
               "|---|---:|---:|---:|---:|---:|---:|---|"]
     for r, ro, rp in zip(summary_rows, fo.mean_ranks, fp.mean_ranks):

@@ -10,8 +10,10 @@ README/notes say so). `--printed`: the archive of the same protocol (`edmo bench
 --preset ... --algorithms EDMO` at a commit where `edmo.Config()` is EDMO as
 printed), written by `edmo report`. The runs must be paired: each printed cell's
 run keys (`keys_sha256` in the manifests) are those of the page's EDMO cell of the
-same function, or this is an error. `--write` puts the table in
-`<printed>/beside.md`; without it, the table is printed.
+same function, or this is an error. `--against`: the page's columns to set it
+beside (default `EDMO DMO`; the ablation's page: all eight variants, its printed
+cells those of cec2017_d30/printed). `--write` puts the table in `<printed>/beside.md`
+(with other columns, in `<page>/printed/beside.md`); without it, the table is printed.
 """
 
 from __future__ import annotations
@@ -79,15 +81,15 @@ def beside(page: str, printed: str, against=AGAINST) -> str:
                f"--printed {os.path.relpath(printed, ROOT)}"
                + ("" if tuple(against) == AGAINST else f" --against {' '.join(against)}")
                + " --write")
-    columns = " and ".join if len(against) == 2 else ", ".join
     lines = [
         f"# EDMO as printed beside {_and(names)}: {spec['suite']}, D = "
         f"{', '.join(map(str, b.dims))}", "",
         f"Written by `{command}` from the two archives alone.",
         f"EDMO as printed (`edmo.Config()`): the archive in {os.path.relpath(printed, ROOT)} "
         f"(`edmo report` rebuilds its report), code {_codes(b, ('EDMO',))}. "
-        f"{_and(names)}: the page's columns " + columns([f"`{x}`" + (" (EDMO-guided's readings)" if x == "EDMO" else "")
-                              for x in against])
+        f"{_and(names)}: the page's columns "
+        + _and([f"`{x}`" + (" (EDMO-guided's readings)" if x == "EDMO" else "")
+                for x in against])
         + f", code {_codes(a, against)}. "
         f"Budget: N = {budget.get('pop_size')}, "
         + (f"{budget['evals_per_dim']} x D evaluations" if budget.get("evals_per_dim") else

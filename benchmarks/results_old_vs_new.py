@@ -55,9 +55,19 @@ def spelled_out(name: str, before_configs: dict) -> str:
     return f"{base}[{','.join(fields)}]" if fields else base
 
 
-PRESET_CONFIGS = ("import dataclasses, json; from edmo_jax import algorithms; "
-                  "print(json.dumps({n: dataclasses.asdict(a.config()) for n, a in "
-                  "algorithms.available().items() if a.module == 'edmo_jax.edmo'}))")
+def at_checkout(checkout: str, code: str) -> str:
+    """What `python -c code` prints when run on `checkout`'s code."""
+    return subprocess.run([sys.executable, "-c", code], check=True, text=True,
+                          capture_output=True, cwd=checkout,
+                          env=dict(os.environ, PYTHONPATH=checkout)).stdout
+
+
+def preset_configs(checkout: str) -> dict:
+    """The EDMO family's preset configs of `checkout`, by name (for `spelled_out`)."""
+    return json.loads(at_checkout(checkout, (
+        "import dataclasses, json; from edmo_jax import algorithms; "
+        "print(json.dumps({n: dataclasses.asdict(a.config()) for n, a in "
+        "algorithms.available().items() if a.module == 'edmo_jax.edmo'}))")))
 
 
 def sweep(checkout: str, scratch: str, tag: str, names) -> str:
@@ -91,6 +101,11 @@ def compare(before_out: str, here_out: str, pairs) -> list:
     return rows
 
 
+def most_differing(rows) -> int:
+    """The most functions that differ significantly for one algorithm."""
+    return max(len(significant) for _, significant, _, _ in rows)
+
+
 def summary(rows, before: str, here: str, missing, most: int, command: str) -> str:
     """The section's text: algorithms with the same outcome on one line."""
     groups = {}
@@ -102,13 +117,13 @@ def summary(rows, before: str, here: str, missing, most: int, command: str) -> s
         lines.append(f"| {', '.join(names)} | {len(significant)} of {n}"
                      f"{' (' + ', '.join(significant) + ')' if significant else ''} | "
                      f"{equal} of {n} |")
-    worst = max(len(sig) for _, sig, _, _ in rows)
     return "\n".join(lines) + (
         f"\n\n{before} against {here}: CEC2020 F1-F10, D = 10, 30 paired runs, N = 30, "
         f"T = 200, float64; the EDMO family asked at {before} with each reading that "
         f"differs from {here}'s preset named (EDMO-guided as EDMO, whose readings it "
         f"holds)." + (f" Not at {before}: {', '.join(missing)}." if missing else "")
-        + f" Most functions differing for one algorithm: {worst} (allowed: {most}). "
+        + f" Most functions differing for one algorithm: {most_differing(rows)} (allowed: "
+        f"{most}). "
         f"`{command}`\n")
 
 
@@ -124,13 +139,9 @@ def main() -> int:
     names = args.algorithms or list(algorithms.available())
     here = here_label()
     with other_commit(args.before, "edmo-old-new-") as (before, old, scratch):
-        def at_before(code):
-            return subprocess.run([sys.executable, "-c", code], check=True, text=True,
-                                  capture_output=True, cwd=old, env=dict(os.environ, PYTHONPATH=old)
-                                  ).stdout
-        known = at_before("from edmo_jax import algorithms; "
-                          "print(' '.join(algorithms.available()))").split()
-        configs = json.loads(at_before(PRESET_CONFIGS))
+        known = at_checkout(old, "from edmo_jax import algorithms; "
+                                 "print(' '.join(algorithms.available()))").split()
+        configs = preset_configs(old)
         missing = [n for n in names if n not in known and
                    algorithms.get(n).module != "edmo_jax.edmo"]
         pairs = [(n, spelled_out(n, configs)) for n in names if n not in missing]
@@ -139,14 +150,13 @@ def main() -> int:
         rows = compare(before_out, here_out, pairs)
     body = summary(rows, before, here, missing, args.most,
                    f"python benchmarks/results_old_vs_new.py --before {args.before}")
-    worst = max(len(sig) for _, sig, _, _ in rows)
     print(body)
     if not args.no_write:
         from doc_sections import write_section
         write_section("results-old-vs-new", "#### Results against the commit before, "
                       "by their statistics", body,
                       path=pathlib.Path(ROOT) / "docs" / "results" / "README.md")
-    return 1 if worst > args.most else 0
+    return 1 if most_differing(rows) > args.most else 0
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from checkouts import here_label, other_commit  # noqa: E402
-from results_old_vs_new import PRESET_CONFIGS, spelled_out  # noqa: E402
+from results_old_vs_new import preset_configs, spelled_out  # noqa: E402
 
 FUNCTIONS, D, RUNS, POP = (5, 10, 21), 30, 30, 50
 
@@ -89,9 +89,7 @@ def main() -> None:
     here = here_label()
     rows = {}
     with other_commit(args.before, "edmo-speed-since-") as (before, old, _):
-        configs = json.loads(subprocess.run(
-            [sys.executable, "-c", PRESET_CONFIGS], cwd=old, check=True, text=True,
-            capture_output=True, env=dict(os.environ, PYTHONPATH=old)).stdout)
+        configs = preset_configs(old)
         for _ in range(args.repeats):
             for name in args.algorithms:
                 for tag, checkout, asked in ((before, old, spelled_out(name, configs)),

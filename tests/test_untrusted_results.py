@@ -281,10 +281,19 @@ def test_a_malformed_cell_json_is_set_aside_and_recomputed(root, capsys):
     assert_same_cells(cell_arrays(root), before)
 
 
+def _grids(meta, change):
+    return {**meta, "grids": {d: change(g) for d, g in meta["grids"].items()}}
+
+
 @pytest.mark.parametrize("damage, field", [
     (lambda m: [m], "'' is not an object"),
     (lambda m: {k: v for k, v in m.items() if k != "grids"}, "'grids' is missing"),
     (lambda m: {**m, "cells": m["cells"][:1]}, "'manifest.cells' must hold exactly"),
+    # a grid one point short at either end is still a grid, but not that of the errors
+    (lambda m: _grids(m, lambda g: g[1:]), "'grids.2' does not fit the archived errors"),
+    (lambda m: _grids(m, lambda g: g[:-1]), "'grids.2' must end where the longest run"),
+    (lambda m: _grids(m, lambda g: archive.evaluation_grid(1, g[-1], 12).tolist()),
+     "'arrays.grid_error' has the wrong shape"),
 ])
 def test_malformed_archive_metadata_is_one_line(root, tmp_path, capsys, damage, field):
     good = os.path.join(root, archive.FILE)

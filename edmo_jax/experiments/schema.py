@@ -360,6 +360,31 @@ def _archive_rules(meta: dict, arrays: Dict[str, np.ndarray]) -> None:
             raise Invalid(f"grids.{d}", "is not an evaluation grid (`archive.evaluation_grid`)",
                           grid)
     _archive_arrays(meta, arrays, cells, spec["runs"])
+    _grid_errors(meta, arrays, cells, budget)
+
+
+def _grid_errors(meta, arrays, cells, budget) -> None:
+    """Each cell's `grid_error` row fits its dimension's grid: a run's error exists
+    from its first evaluation on (NaN before, values after), nothing lies past the
+    grid, and the grid ends where the dimension's longest run ends. A grid that lost
+    or gained a point would read the errors at other evaluation counts."""
+    from edmo_jax.experiments.archive import evaluation_grid  # (archive imports this)
+    errors, n_evals = arrays["grid_error"], arrays["n_evals"]
+    dims = [cells[cid]["dim"] for cid in meta["cells"]]
+    for d, grid in meta["grids"].items():
+        rows = [i for i, dim in enumerate(dims) if dim == int(d)]
+        hi = int(n_evals[rows].max(initial=1))
+        if grid != evaluation_grid(grid[0], hi, budget.max_evals_at(int(d)),
+                                   meta["grid_per_decade"]).tolist():
+            raise Invalid(f"grids.{d}", f"must end where the longest run at D = {d} ends "
+                          f"({hi} evaluations)", grid[-3:])
+        have = ~np.isnan(errors[rows])  # (cells, runs, G)
+        past = have[:, :, len(grid):].any()
+        # once a run has an error at a grid point it has one at every later point
+        gap = (have[:, :, :-1] & ~have[:, :, 1:])[:, :, :len(grid) - 1].any()
+        if past or gap:
+            raise Invalid(f"grids.{d}", "does not fit the archived errors on it "
+                          "(arrays.grid_error)", show=False)
 
 
 def _archive_arrays(meta, arrays, cells, runs) -> None:

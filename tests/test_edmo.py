@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import fast_compile
 import problems
 from edmo_jax.experiments import stats
 from edmo_jax import edmo
@@ -31,12 +32,15 @@ def boxed(lo, hi, dim=4):
 
 SMALL = dict(pop_size=10, max_iters=15)
 run = jax.jit(edmo.run)
+# for the tests of properties inside one program (bounds, counts, determinism):
+# cheaper compilation, whatever the last bits (tests/fast_compile.py)
+fast_run = fast_compile.jit(edmo.run)
 
 
 def test_same_key_same_result_and_different_key_differs():
     p, cfg = sphere(), edmo.Config(**SMALL)
-    a, b = run(jax.random.key(3), p, cfg), run(jax.random.key(3), p, cfg)
-    c = run(jax.random.key(4), p, cfg)
+    a, b = fast_run(jax.random.key(3), p, cfg), fast_run(jax.random.key(3), p, cfg)
+    c = fast_run(jax.random.key(4), p, cfg)
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
     assert float(a.best_fitness) != float(c.best_fitness)
@@ -76,7 +80,7 @@ def test_every_evaluated_point_is_in_bounds(name, boundary, seed, lo, width):
     # below the box, see accounting.stencil_limits)
     p = boxed(lo, lo + width)
     cfg = edmo.preset(name, pop_size=8, max_iters=6, boundary=boundary)
-    res = run(jax.random.key(seed), p, cfg)
+    res = fast_run(jax.random.key(seed), p, cfg)
     assert int(res.n_nonfinite) == 0
     assert np.all(np.asarray(res.population) >= np.asarray(p.lower))
     assert np.all(np.asarray(res.population) <= np.asarray(p.upper))
@@ -88,7 +92,7 @@ def test_evaluation_budget_stops_exactly_and_curve_stays_flat(name):
     p = sphere(5)
     budget = 1234
     cfg = edmo.preset(name, pop_size=10, max_iters=10**6, max_evals=budget)
-    res = run(jax.random.key(0), p, cfg)
+    res = fast_run(jax.random.key(0), p, cfg)
     assert int(res.n_evals) == budget
     evals, curve = np.asarray(res.evals), np.asarray(res.curve)
     assert evals[-1] == budget
@@ -153,7 +157,7 @@ def test_non_finite_values_never_reach_positions():
         v = jnp.where(x[0] > 50, jnp.nan, v)
         return jnp.where((x[1] > 20) & (x[1] < 30), jnp.inf, v)
     p = problems.from_function(f, -100 * jnp.ones(4), 100 * jnp.ones(4))
-    res = run(jax.random.key(0), p, edmo.Config(pop_size=20, max_iters=30))
+    res = fast_run(jax.random.key(0), p, edmo.Config(pop_size=20, max_iters=30))
     assert int(res.n_nonfinite) > 0
     assert np.all(np.isfinite(np.asarray(res.population)))
     assert np.isfinite(float(res.best_fitness))

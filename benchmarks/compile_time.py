@@ -31,12 +31,19 @@ A program that compiles as long on `sum(x)` as on F5 spends its compile time on 
 algorithm, which no arrangement of the call sites shortens; the bundle's excess over
 F5 is the objective bodies inlined at every site.
 
+`--kernels` counts where the compiled F5 program's kernels come from: XLA:CPU
+compiles each kernel (a fusion, a sort, a copy) as its own LLVM module, so compile
+time grows with their number. Each kernel of the optimized HLO is credited to the
+innermost library function in its stack frame (`compiled.as_text()` records it),
+and the table gives the largest groups and the compile time per kernel.
+
 Timings on a loaded machine are noisy; compare rows of one run of the script.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import re
 import statistics
 import time
@@ -213,6 +220,100 @@ def objective_share(labels, iters: int, compile_repeats: int) -> str:
         f"{compile_repeats}`\n")
 
 
+NO_FRAME = "(no frame)"  # a kernel of XLA's own (copies, rewrites)
+KERNEL = re.compile(r"= \S+ (fusion|sort|copy|custom-call|dot|gather|scatter|reduce)\(")
+
+
+def _frames(text: str):
+    """stack frame id -> its (file, function) chain, innermost first, from the
+    tables at the head of an HLO module's text."""
+    tables = {"FileNames": {}, "FunctionNames": {}, "FileLocations": {}, "StackFrames": {}}
+    table = None
+    for line in text.splitlines():
+        if line in tables:
+            table = tables[line]
+            continue
+        if not line[:1].isdigit():  # a table's rows start with their id
+            table = None
+            continue
+        if table is None:
+            continue
+        key, rest = line.split(" ", 1)
+        table[int(key)] = [int(v) for v in re.findall(r"_id=(\d+)", rest)] or rest.strip('"')
+    names, funcs = tables["FileNames"], tables["FunctionNames"]
+    where = {k: (names[v[0]], funcs[v[1]]) for k, v in tables["FileLocations"].items()}
+
+    def chain(frame: int) -> list:
+        out, seen = [], set()
+        while frame in tables["StackFrames"] and frame not in seen:
+            seen.add(frame)
+            loc, parent = tables["StackFrames"][frame]
+            out.append(where[loc])
+            frame = parent
+        return out
+    return chain
+
+
+def _module(file: str) -> str:
+    """`core/accounting` for .../edmo_jax/core/accounting.py, `problems/cec/...` for the
+    problems package; "" for a file of neither."""
+    for package, keep in (("/edmo_jax/", ""), ("/problems/", "problems/")):
+        if package in file:
+            return keep + file.rsplit(package, 1)[1].removesuffix(".py")
+    return ""
+
+
+def kernel_groups(text: str) -> collections.Counter:
+    """Kernels of an optimized HLO module (the instructions of its unfused
+    computations that become kernels), per innermost library function."""
+    chain = _frames(text)
+    groups = collections.Counter()
+    for comp in re.split(r"\n(?=\S)", text):
+        head = comp.split("\n", 1)[0]
+        if "fused" in head or "wrapped" in head or not ("{" in head):
+            continue
+        for line in comp.split("\n")[1:]:
+            if not KERNEL.search(line):
+                continue
+            frame = re.search(r"stack_frame_id=(\d+)", line)
+            fns = [f"{_module(file)}.{fn}" for file, fn in
+                   (chain(int(frame.group(1))) if frame else []) if _module(file)]
+            groups[fns[0] if fns else NO_FRAME] += 1
+    return groups
+
+
+def kernel_census(labels, iters: int, top: int = 3) -> str:
+    f5 = problems.make("cec2017", 5, D)
+    kd = sweep.run_keys(0, "cec2017", 5, D, RUNS)
+    lines = ["| algorithm | kernels | compile (s) | ms per kernel | accounting | objective | "
+             "no frame (XLA's copies) | the algorithm's own, largest |",
+             "|---|---:|---:|---:|---:|---:|---:|---|"]
+    for label in labels:
+        algo = algorithms.get(label)
+        program = programs.cell_program(algo, algo.config(pop_size=POP, max_iters=iters))
+        jax.clear_caches()
+        lowered = jax.jit(program).lower(kd, f5)
+        t0 = time.perf_counter()
+        exe = lowered.compile(compiler_options=distributed.CPU_COMPILER_OPTIONS)
+        took = time.perf_counter() - t0
+        groups = kernel_groups(exe.as_text())
+        n = sum(groups.values())
+        shares = [sum(c for g, c in groups.items() if test(g)) for test in (
+            lambda g: g.startswith("core/accounting"), lambda g: g.startswith("problems/"),
+            lambda g: g == NO_FRAME)]
+        own = [(g, c) for g, c in groups.most_common()
+               if not (g.startswith(("core/accounting", "problems/")) or g == NO_FRAME)]
+        largest = ", ".join(f"{g.split('/')[-1]} {c}" for g, c in own[:top])
+        print(f"{label:8s} kernels {n:4d} compile {took:5.2f} s  {shares}  {largest}", flush=True)
+        lines.append(f"| {label} | {n} | {took:.2f} | {1000 * took / max(n, 1):.0f} | "
+                     + " | ".join(str(c) for c in shares) + f" | {n - sum(shares)}: {largest} |")
+    return "\n".join(lines) + (
+        f"\n\nCEC2017 F5, D = {D}, N = {POP}, T = {iters}, {RUNS} vmapped runs, float64, sweep "
+        f"options, {jax.devices()[0].device_kind}, jax {jax.__version__}; one compilation each; "
+        "kernels credited to the innermost library function of their stack frame. "
+        f"`python benchmarks/compile_time.py --kernels --algorithms {' '.join(labels)}`\n")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algorithms", nargs="+", default=["EDMO", "DMO", "PSO", "CMA-ES"])
@@ -225,8 +326,17 @@ def main() -> None:
     ap.add_argument("--compile-repeats", type=int, default=2)
     ap.add_argument("--objective-share", action="store_true",
                     help="compile time on an almost free objective, F5 and the bundle")
+    ap.add_argument("--kernels", action="store_true",
+                    help="the compiled program's kernels per library function")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
+    if args.kernels:
+        labels = (["EDMO", "DMO", "CMA-ES"]
+                  if args.algorithms == ap.get_default("algorithms") else args.algorithms)
+        body = kernel_census(labels, args.iters)
+        if not args.no_write:
+            write_section("compile-kernels", "#### Where the kernels come from", body)
+        return print(body)
     if args.objective_share:
         labels = (["EDMO", "DMO", "CMA-ES", "L-SHADE"]
                   if args.algorithms == ap.get_default("algorithms") else args.algorithms)

@@ -294,6 +294,9 @@ def _grids(meta, change):
     (lambda m: _grids(m, lambda g: g[:-1]), "'grids.2' must end where the longest run"),
     (lambda m: _grids(m, lambda g: archive.evaluation_grid(1, g[-1], 12).tolist()),
      "'arrays.grid_error' has the wrong shape"),
+    # the cells named in another order: each row would report another cell's results
+    (lambda m: {**m, "cells": m["cells"][::-1]}, "but row 0 of the arrays is not that cell's"),
+    (lambda m: {**m, "rows_sha256": {}}, "'rows_sha256' must hold one digest per archived"),
 ])
 def test_malformed_archive_metadata_is_one_line(root, tmp_path, capsys, damage, field):
     good = os.path.join(root, archive.FILE)

@@ -41,6 +41,8 @@ Format: a zip of .npy members (so `np.load` reads it as an .npz), written with
 fixed timestamps (the same results give the same bytes), with a member `meta`
 (UTF-8 JSON) and a member `sha256`, the checksum of every other member's bytes;
 `load` refuses a truncated or altered archive with a one-line ValueError naming it.
+The metadata also records each cell's row digest (`rows_sha256`, `row_digest`), so
+that metadata edited on its own cannot give a row another cell's name.
 """
 
 from __future__ import annotations
@@ -215,6 +217,23 @@ def evaluation_grid(lo: int, hi: int, budget: Optional[int] = None,
     return np.array(sorted(p for p in pts if lo <= p <= hi), dtype=np.int64)
 
 
+def row_digest(arrays: Dict[str, np.ndarray], row: int) -> str:
+    """sha256 of one cell's row of every array (name, dtype, shape and bytes): the
+    archive records it per cell id (`rows_sha256`), so that rows and cell names cannot
+    part (a reordered `cells` list would give each cell another's results)."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name][row])
+        h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _with_row_digests(meta: dict, arrays: Dict[str, np.ndarray]) -> dict:
+    return {**meta, "rows_sha256": {cid: row_digest(arrays, i)
+                                    for i, cid in enumerate(meta["cells"])}}
+
+
 def _at_grid(counts: np.ndarray, errors: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """(R, len(grid)): the error after the last step with counts <= g (NaN: none)."""
     k = np.sum(counts[:, None, :] <= grid[None, :, None], axis=2) - 1  # counts ascend
@@ -286,6 +305,7 @@ def pack(results, band_points: int = BAND_POINTS, positions: bool = False,
             "band_points": band_points, "grid_per_decade": GRID_PER_DECADE}
     if extra is not None:
         meta["extra"] = extra
+    meta = _with_row_digests(meta, arrays)
     # Through JSON once (keys sorted, as `save` writes them), so an archive in
     # memory equals the same archive loaded, down to the order of its dicts.
     meta = json.loads(json.dumps(meta, default=store.json_default, sort_keys=True))
@@ -441,6 +461,7 @@ def merge(archives: List[Archive]) -> Archive:
             "reference": first.meta.get("reference"),
             "band_points": first.meta["band_points"],
             "grid_per_decade": first.meta["grid_per_decade"]}
+    meta = _with_row_digests(meta, arrays)
     meta = json.loads(json.dumps(meta, default=store.json_default, sort_keys=True))
     return Archive(arrays, meta, "", first.reference)
 

@@ -218,7 +218,7 @@ ARCHIVE = Obj({"format": Const(FORMAT), "manifest": MANIFEST, "cells": List(Name
                                                                "a dimension")),
                "reference": Null(Label), "band_points": Int(1, 10 ** 6),
                "grid_per_decade": Int(1, 1000)},
-              {"extra": EXTRA})
+              {"extra": EXTRA, "rows_sha256": Map(Hex64, Name)})
 #: The arrays of an archive: their ranks (`archive.PER_RUN`, the band, the grid;
 #: a study's archive adds `archive.STUDY`).
 ARRAYS = {"optimum": 1, "best_fitness": 2, "initial_best": 2, "n_evals": 2, "n_nonfinite": 2,
@@ -361,6 +361,23 @@ def _archive_rules(meta: dict, arrays: Dict[str, np.ndarray]) -> None:
                           grid)
     _archive_arrays(meta, arrays, cells, spec["runs"])
     _grid_errors(meta, arrays, cells, budget)
+    _rows_named(meta, arrays)
+
+
+def _rows_named(meta, arrays) -> None:
+    """Each row is the cell that `cells` names at its place: its digest is the one
+    `rows_sha256` records for that cell id (archives written before the digests
+    have none to check)."""
+    from edmo_jax.experiments.archive import row_digest  # (archive imports this)
+    digests = meta.get("rows_sha256")
+    if digests is None:
+        return
+    if set(digests) != set(meta["cells"]):
+        raise Invalid("rows_sha256", "must hold one digest per archived cell", show=False)
+    for i, cid in enumerate(meta["cells"]):
+        if row_digest(arrays, i) != digests[cid]:
+            raise Invalid(f"cells[{i}]", f"names {cid}, but row {i} of the arrays is not "
+                          "that cell's (rows_sha256)", show=False)
 
 
 def _grid_errors(meta, arrays, cells, budget) -> None:

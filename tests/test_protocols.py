@@ -60,3 +60,31 @@ def test_cec_budget_edmo_is_the_printed_one_and_guided_the_repaired_one():
               if getattr(printed, f.name) != getattr(guided, f.name)}
     assert differ == {"gradient_term", "tunnel_energy"}
     assert "EDMO-guided" in algorithms.available()
+
+
+def _preset_part():
+    import importlib.util
+    import pathlib
+    path = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "results" / "preset_part.py"
+    spec = importlib.util.spec_from_file_location("preset_part", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_preset_part_is_the_presets_sweep_with_only_its_cells(tmp_path, capsys):
+    """scripts/results/preset_part.py: the preset's own spec (so parts merge), only the
+    cells named; a bad function is one line before anything is written."""
+    import json
+    part = _preset_part()
+    out = tmp_path / "part"
+    with pytest.raises(SystemExit) as exit_:
+        part.main(["--preset", "run", "--functions", "99", "--out", str(out)])
+    assert exit_.value.code == 2 and not out.exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "valid functions" in err[0], err
+    assert part.main(["--preset", "run", "--functions", "2", "--algorithms", "PSO", "--out",
+                      str(out), "-q"]) == 0
+    manifest = json.load(open(out / "manifest.json"))
+    assert manifest["spec"] == json.loads(json.dumps(protocols.get("run").spec()))
+    assert sorted(manifest["cells"]) == ["PSO__cec2020-F02-D10"]

@@ -12,7 +12,8 @@ The spec is the preset's own (the same run keys, programs and results as
 `edmo bench --preset NAME`, cell for cell); a preset too long for one sitting is
 computed a few functions at a time, each part resumable as any sweep, and
 `edmo merge` refuses parts of another spec or a cell computed twice with other
-results. Bad input is a one-line error before anything is written.
+results. Float64 unless `--float32`, and JAX's persistent compilation cache, as
+`edmo bench`. Bad input is a one-line error before anything is written.
 """
 
 from __future__ import annotations
@@ -32,11 +33,15 @@ def main(argv=None) -> int:
     ap.add_argument("--algorithms", nargs="+", help="the algorithm labels of this part")
     ap.add_argument("--out", required=True, help="the part's results directory")
     ap.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    ap.add_argument("--float32", action="store_true",
+                    help="compute in float32 (default: float64, as `edmo bench`)")
     args = ap.parse_args(argv)
     if args.functions is None and args.algorithms is None:
         ap.error("name the part: --functions and/or --algorithms (the whole preset is "
                  "`edmo bench --preset NAME`)")
+    from edmo_jax import cli
     from edmo_jax.experiments import execute, protocols
+    cli.setup_jax(args)  # float64 and the compilation cache, as `edmo bench` (the spec's x64)
     try:
         sweep = protocols.get(args.preset)
         execute.run(sweep, args.out, functions=args.functions, labels=args.algorithms,

@@ -3,6 +3,7 @@ schedules read on evaluations, its runs paired with the paper presets' runs."""
 
 import dataclasses
 
+import jax
 import numpy as np
 import pytest
 
@@ -83,8 +84,13 @@ def test_a_preset_part_is_the_presets_sweep_with_only_its_cells(tmp_path, capsys
     assert exit_.value.code == 2 and not out.exists()
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "valid functions" in err[0], err
-    assert part.main(["--preset", "run", "--functions", "2", "--algorithms", "PSO", "--out",
-                      str(out), "-q"]) == 0
+    want = json.loads(json.dumps(protocols.get("run").spec()))  # float64, as edmo bench
+    jax.config.update("jax_enable_x64", False)  # a fresh interpreter's default
+    try:
+        assert part.main(["--preset", "run", "--functions", "2", "--algorithms", "PSO",
+                          "--out", str(out), "-q"]) == 0
+    finally:
+        jax.config.update("jax_enable_x64", True)  # conftest's, for the other tests
     manifest = json.load(open(out / "manifest.json"))
-    assert manifest["spec"] == json.loads(json.dumps(protocols.get("run").spec()))
+    assert manifest["spec"] == want and want["x64"]
     assert sorted(manifest["cells"]) == ["PSO__cec2020-F02-D10"]

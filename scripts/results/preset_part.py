@@ -12,8 +12,10 @@ The spec is the preset's own (the same run keys, programs and results as
 `edmo bench --preset NAME`, cell for cell); a preset too long for one sitting is
 computed a few functions at a time, each part resumable as any sweep, and
 `edmo merge` refuses parts of another spec or a cell computed twice with other
-results. Float64 unless `--float32`, and JAX's persistent compilation cache, as
-`edmo bench`. Bad input is a one-line error before anything is written.
+results. Within one call the cells go program by program (algorithm by algorithm),
+so a call stopped midway may finish no function: one function per call keeps every
+finished call a whole function for `edmo report --partial`. Float64 unless
+`--float32`, and JAX's persistent compilation cache, as `edmo bench`. Bad input is a one-line error before anything is written.
 """
 
 from __future__ import annotations

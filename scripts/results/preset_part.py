@@ -15,7 +15,8 @@ computed a few functions at a time, each part resumable as any sweep, and
 results. Within one call the cells go program by program (algorithm by algorithm),
 so a call stopped midway may finish no function: one function per call keeps every
 finished call a whole function for `edmo report --partial`. Float64 unless
-`--float32`, and JAX's persistent compilation cache, as `edmo bench`. Bad input is a one-line error before anything is written.
+`--float32`, and JAX's persistent compilation cache, as `edmo bench`. Bad input is a
+one-line error before anything is written.
 """
 
 from __future__ import annotations

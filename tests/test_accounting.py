@@ -313,3 +313,22 @@ def test_the_value_kept_is_the_objective_at_the_point_kept(name):
     result = jax.jit(algorithm.run)(jax.random.key(7), sphere, config)
     again = jax.jit(sphere.__call__)(result.population)
     np.testing.assert_array_equal(result.fitness, again)
+
+
+@pytest.mark.parametrize("name", ["DMO", "L-SHADE", "PSO", "jSO"])
+def test_a_sweep_keeps_the_objective_at_its_best_point(name):
+    """The same under `vmap` over runs, where the cond is a select: the sweep's cell
+    program, compiled with the sweep's options, reports for every run a best fitness
+    that is the objective at its best position, bit for bit. Without
+    `materialised` it was not, in 5 to 13 of these 30 runs for each of these four."""
+    from edmo_jax import algorithms
+    from edmo_jax.experiments import distributed, programs
+    sphere = problems.from_function(lambda x: jnp.sum((x - 0.5) ** 2), -5.0 * np.ones(3),
+                                    5.0 * np.ones(3))
+    algorithm = algorithms.get(name)
+    program = programs.cell_program(algorithm, algorithm.config(pop_size=20, max_iters=10))
+    key_data = jax.random.key_data(jax.random.split(jax.random.key(3), 30))
+    out = jax.jit(program).lower(key_data, sphere).compile(
+        compiler_options=distributed.CPU_COMPILER_OPTIONS)(key_data, sphere)
+    again = jax.jit(jax.vmap(sphere.__call__))(out["best_position"])
+    np.testing.assert_array_equal(out["best_fitness"], again)

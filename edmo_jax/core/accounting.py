@@ -166,9 +166,10 @@ def materialised(x: jax.Array) -> jax.Array:
     asked. A `lax.cond`'s operand is materialised (`lax.optimization_barrier` is
     dropped before fusion on CPU); its predicate, true for every x (nothing is
     greater than +inf, NaN included), depends on x, so XLA cannot fold it. Under
-    `vmap` over runs that predicate is batched and the cond becomes a select, so
-    vmapped runs (a sweep's) keep XLA's fused rounding; a predicate on the
-    problem's box would stay a cond there but folds when the box is a constant."""
+    `vmap` over runs that predicate is batched and JAX makes the cond a select of
+    both branches; the objective then reads the select, computed once, and vmapped
+    runs (a sweep's cell program) keep the value at the point kept as well
+    (tests/test_accounting.py checks both)."""
     always = ~(x.reshape(-1)[0] > jnp.inf)
     return jax.lax.cond(always, lambda v: v, lambda v: -v, x)
 

@@ -3,10 +3,9 @@
 The mechanism is a replay of the algorithm's own `init` and `step`, so nothing
 may differ from `run` but the programs that compute it: the counts, evaluations
 and budget stop are equal exactly. With the JAX objective the values are equal
-bit for bit (`accounting.materialised`: the objective reads the points asked, in
-`run` too), but CMA-ES's: its small matrix products round per program (XLA
-fuses them with what surrounds them its own way in each), a few ulps after 5
-iterations, so it is held to 1e-12. With a NumPy objective: 1e-9.
+bit for bit to `jax.jit(run)(key, problem, config)` (`accounting.materialised`:
+the objective reads the points asked, in `run` too; the sites take the problem and
+config as arguments, as that `run` does). With a NumPy objective: 1e-9.
 """
 
 import functools
@@ -74,15 +73,12 @@ def _assert_equal_to(result, expected, rtol):
                                        rtol=rtol, atol=rtol, err_msg=field)
 
 
-ROUNDED_PER_PROGRAM = {"CMA-ES": 1e-12}  # its matrix products (module docstring)
-
-
 @pytest.mark.parametrize("name", ALGORITHMS)
 def test_ask_tell_is_run_with_the_jax_objective(name):
     opt, key = _ask_tell(name, plain=True), jax.random.key(7)
     state, sent = _drive(opt, key, jax.jit(SPHERE.__call__))
     expected = jax.jit(opt.module.run)(key, SPHERE, opt.config)
-    _assert_equal_to(opt.result(state), expected, ROUNDED_PER_PROGRAM.get(name, 0.0))
+    _assert_equal_to(opt.result(state), expected, 0.0)
     assert sent == int(expected.n_evals) and int(state.inner.tracker.iteration) == 5
 
 

@@ -19,11 +19,13 @@ its points, and the rows the budget lets count, are the ask. `tell` records
 the values; after the last site the stand-in answers every site and the
 algorithm's own `init` or `step` makes the next state. The keys are split as
 `loop.run_scan` splits them, so with the same values the run is `run`'s: the
-same counts, evaluations and budget stop, exactly. With the same JAX objective,
-compiled as the library compiles, the values are `run`'s bit for bit (`run`'s
-objective reads the points as computed, `accounting.materialised`, as the
-caller's does), tested for EDMO, DMO, L-SHADE and jSO; CMA-ES's small matrix
-products round per program (a few ulps after 5 iterations: tested to 1e-12), and a
+same counts, evaluations and budget stop, exactly. With the same JAX objective
+the values are bit for bit those of `jax.jit(run)(key, problem, config)`: the
+sites take the problem and config as arguments, as that `run` does (a box or a
+sigma0 folded in as a constant rounds CMA-ES's arithmetic otherwise), and `run`'s
+objective reads the points as computed (`accounting.materialised`), as the
+caller's does; tested for EDMO, DMO, CMA-ES, L-SHADE and jSO. A program that
+fixes the config (a sweep's cell) may round CMA-ES otherwise in the last bits. A
 NumPy objective rounds as NumPy does (1e-9; tests/test_asktell.py).
 
 A replay recomputes the iteration's algorithm work up to the site asked (under
@@ -184,29 +186,32 @@ class AskTell:
         self.module, self.problem, self.config = module, problem, config
         self.name = name or module.__name__.rsplit(".", 1)[-1]
         self.n_iters = module.n_iterations(problem, config)
-        # compiled once per site (a State's stage and told count are static)
+        # compiled once per site (a State's stage and told count are static); the
+        # problem and config are arguments, as they are to `jax.jit(run)`: folded in
+        # as constants they would round the algorithm's arithmetic on them otherwise
+        # (CMA-ES's unit-box coordinates, its sigma0)
         jit = functools.partial(jax.jit, compiler_options=compiler_options)
         self._ask, self._tell, self._spend = (jit(f) for f in (
             self._ask_impl, self._tell_impl, self._spend_impl))
         self._sites = {}  # stage -> its number of evaluation sites
 
     # -- the replay -------------------------------------------------------------------
-    def _replay(self, state: State, told, spent: bool = False):
+    def _replay(self, state: State, problem, config, told, spent: bool = False):
         """Run the current stage against the stand-in: `("asked", Ask)` at the first
         site not in `told`, or `("done", next inner state)`."""
         try:
-            inner = self._replay_with(state, _StandIn(self.problem, told, _outer(state),
-                                                      self.name, spent))
+            inner = self._replay_with(state, _StandIn(problem, told, _outer(state),
+                                                      self.name, spent), config)
         except _Asked as asked:
             return "asked", Ask(asked.points, asked.counted)
         return "done", inner
 
-    def _replay_with(self, state: State, stand_in: "_StandIn"):
+    def _replay_with(self, state: State, stand_in: "_StandIn", config):
         """The algorithm's own `init` or `step` of the current stage, on `stand_in`."""
         if state.stage == INIT:
-            return self.module.init(state.k_init, stand_in, self.config, state.population)
+            return self.module.init(state.k_init, stand_in, config, state.population)
         key = state.keys[state.inner.tracker.iteration]
-        return self.module.step(state.inner, key, stand_in, self.config)[0]
+        return self.module.step(state.inner, key, stand_in, config)[0]
 
     def init(self, key: jax.Array, population: Optional[jax.Array] = None) -> State:
         """A new run with `key`, split as `run` splits it (`population`: a warm start)."""
@@ -229,7 +234,8 @@ class AskTell:
         and the state that awaits their values."""
         # inside the caller's jit the methods trace inline (compiler options, if
         # any, are the caller's to give)
-        asked = (self._ask_impl if _outer(state) else self._ask)(state)
+        ask = self._ask_impl if _outer(state) else self._ask
+        asked = ask(state, self.problem, self.config)
         return asked, state._replace(asked=asked)
 
     def tell(self, state: State, x: jax.Array, f: jax.Array) -> State:
@@ -238,19 +244,21 @@ class AskTell:
             raise ValueError("tell before ask: ask for the points first, then tell their "
                              "values")
         f = self._check_tell(state.asked, x, f)
-        return (self._tell_impl if _outer(state) else self._tell)(state, f)
+        tell = self._tell_impl if _outer(state) else self._tell
+        return tell(state, f, self.problem, self.config)
 
-    def _ask_impl(self, state: State) -> Ask:
-        status, out = self._replay(state, state.told)
+    def _ask_impl(self, state: State, problem, config) -> Ask:
+        status, out = self._replay(state, problem, config, state.told)
         if status != "asked":  # cannot happen: tell moves on once a stage is done
             raise ValueError("nothing to ask: the stage is complete")
         return out
 
-    def _tell_impl(self, state: State, f: jax.Array) -> State:
+    def _tell_impl(self, state: State, f: jax.Array, problem, config) -> State:
         state = state._replace(told=state.told + (f,), asked=None)
         if len(state.told) < self._n_sites(state):
             return state
-        return self._advance(state, self._replay(state, state.told)[1])
+        return self._advance(state, self._replay(state, problem, config, state.told)[1],
+                             problem)
 
     def _n_sites(self, state: State) -> int:
         """The evaluation sites of the current stage, counted once by tracing it
@@ -258,20 +266,21 @@ class AskTell:
         if state.stage not in self._sites:
             def count(state):
                 stand_in = _StandIn(self.problem, (), _outer(state), self.name, spent=True)
-                self._replay_with(state, stand_in)
+                self._replay_with(state, stand_in, self.config)
                 return stand_in._site
             sites = []
             jax.eval_shape(lambda s: sites.append(count(s)), state)
             self._sites[state.stage] = sites[0]
         return self._sites[state.stage]
 
-    def _spend_impl(self, state: State) -> State:
-        return self._advance(state, self._replay(state, state.told, spent=True)[1])
+    def _spend_impl(self, state: State, problem, config) -> State:
+        return self._advance(state, self._replay(state, problem, config, state.told,
+                                                 spent=True)[1], problem)
 
-    def _advance(self, state: State, inner) -> State:
+    def _advance(self, state: State, inner, problem) -> State:
         """The state after a stage is done, as `loop.run_scan` makes it."""
         if state.stage == INIT:
-            return state._replace(inner=loop.started(inner, self.problem), told=(), stage=STEP)
+            return state._replace(inner=loop.started(inner, problem), told=(), stage=STEP)
         it = state.inner.tracker.iteration
         inner = loop.next_iteration(inner)
         return state._replace(inner=inner, told=(),
@@ -310,5 +319,5 @@ class AskTell:
                 left = self.n_iters - int(state.inner.tracker.iteration)
                 raise ValueError(f"the run is not done: {left} iterations are left to "
                                  "ask and tell")
-            state = self._spend(state)
+            state = self._spend(state, self.problem, self.config)
         return loop.make_result(state.inner, state.curve, state.evals)

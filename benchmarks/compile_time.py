@@ -13,7 +13,7 @@ sweep cell is compiled with on CPU), and the run time of 30 runs under each
 
     python benchmarks/compile_time.py --iters 100          # writes its section of docs/benchmarks.md
     python benchmarks/compile_time.py --algorithms EDMO --no-write
-    python benchmarks/compile_time.py --option-study --iters 50   # its own section
+    python benchmarks/compile_time.py --option-study --iters 50   # docs/not-adopted.md's section
     python benchmarks/compile_time.py --objective-share           # its own section
 
 `--option-study` compiles the F5 cell program of each algorithm with the sweep
@@ -56,10 +56,11 @@ jax.config.update("jax_enable_x64", True)
 import problems  # noqa: E402
 from edmo_jax import algorithms  # noqa: E402
 from edmo_jax.experiments import distributed, programs, sweep  # noqa: E402
-from doc_sections import write_section  # noqa: E402  (benchmarks/)
+from doc_sections import BENCHMARKS_MD, write_section  # noqa: E402  (benchmarks/)
 from timing import alternating  # noqa: E402
 
 D, RUNS, POP = 30, 30, 50
+NOT_ADOPTED_MD = BENCHMARKS_MD.with_name("not-adopted.md")  # the option study's page
 
 
 def hlo_size(text: str) -> tuple:
@@ -180,7 +181,8 @@ def main_option_study(args) -> None:
              f"--algorithms {' '.join(args.algorithms)} --iters {args.iters} --repeats "
              f"{args.repeats} --compile-repeats {args.compile_repeats}`\n")
     if not args.no_write:
-        write_section("compile-options-study", "#### Per-compilation options", body)
+        write_section("compile-options-study", "## Per-compilation options", body,
+                      path=NOT_ADOPTED_MD)
     print(body)
 
 

@@ -5,7 +5,7 @@ Most of the suite's time is XLA compiling small programs that then run for
 milliseconds. Without LLVM's optimisation (`xla_backend_optimization_level=0`) and
 with XLA's elemental emitters instead of its MLIR fusion emitters, the tests'
 programs compile in about half the time (docs/testing.md, "Cheaper compilation"). These
-options round some elementwise functions otherwise (docs/benchmarks.md,
+options round some elementwise functions otherwise (docs/not-adopted.md,
 "Per-compilation options"), so this is for tests that check a property within a
 tolerance, or counts, shapes and bounds, inside one program. A test that compares
 a program with stored values (tests/test_regression.py) or with another program

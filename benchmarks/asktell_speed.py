@@ -13,6 +13,7 @@ the three called in turn (`timing.alternating`).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import jax
@@ -25,6 +26,9 @@ from edmo_jax import algorithms  # noqa: E402
 from callback_speed import NumpyF5  # noqa: E402  (benchmarks/)
 from doc_sections import write_section  # noqa: E402
 from timing import alternating  # noqa: E402
+
+
+AGAIN = {"EDMO": {"peep": 2.5}, "CMA-ES": {"sigma0": 0.2}}  # the AskTell made again
 
 
 def ask_tell_run(opt, key, fn):
@@ -57,11 +61,16 @@ def main(argv=None):
         f"objective has no structured form), one run, N = {args.pop}, T = {args.iters}, "
         f"float64, JAX {jax.__version__}, {jax.devices()[0].platform}; seconds per run, "
         f"median of {args.repeats}, the three called in turn. The ask/tell loop's first "
-        f"run, which compiles each evaluation site, is given apart.",
+        f"run, which compiles each evaluation site, is given apart, and the first run of "
+        f"an AskTell made again with another float setting ("
+        + ", ".join(f"{n} {k} = {v}" for n, o in AGAIN.items() for k, v in o.items())
+        + "), which finds them "
+        "compiled.",
         "",
         "| algorithm | `run`, JAX objective (s) | `run`, NumPy via `from_callback` (s) | "
-        "ask/tell loop, NumPy (s) | its first run (s) | host calls per run | evaluations |",
-        "|---|---|---|---|---|---|---|",
+        "ask/tell loop, NumPy (s) | its first run (s) | first run, made again (s) | "
+        "host calls per run | evaluations |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name in ("EDMO", "CMA-ES"):
         algorithm = algorithms.get(name)
@@ -72,11 +81,15 @@ def main(argv=None):
         t0 = time.perf_counter()
         res = ask_tell_run(opt, key, host_fn)
         t_first, calls = time.perf_counter() - t0, host_fn.calls
+        again = algorithm.ask_tell(opt.problem, dataclasses.replace(config, **AGAIN[name]))
+        t0 = time.perf_counter()
+        ask_tell_run(again, key, host_fn)
+        t_again = time.perf_counter() - t0
         t_jax, t_callback, t_loop = alternating(
             [lambda: run(key, jax_problem, config), lambda: run(key, host_problem, config),
              lambda: ask_tell_run(opt, key, host_fn)], args.repeats)
         lines.append(f"| {name} | {t_jax:.3f} | {t_callback:.3f} | {t_loop:.3f} | "
-                     f"{t_first:.1f} | {calls} | {int(res.n_evals)} |")
+                     f"{t_first:.1f} | {t_again:.2f} | {calls} | {int(res.n_evals)} |")
         print(lines[-1], flush=True)
     text = "\n".join(lines)
     if not args.no_write:

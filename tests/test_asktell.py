@@ -8,6 +8,7 @@ the objective reads the points asked, in `run` too; the sites take the problem a
 config as arguments, as that `run` does). With a NumPy objective: 1e-9.
 """
 
+import dataclasses
 import functools
 
 import jax
@@ -155,3 +156,26 @@ def test_ask_and_tell_jit_as_the_caller_writes_them():
         f = jnp.asarray(_numpy_sphere(x))
         state, plain = tell(state, x, f), opt.tell(plain, x, f)
     np.testing.assert_array_equal(opt.result(state).curve, opt.result(plain).curve)
+
+
+def test_an_ask_tell_made_again_finds_its_sites_compiled():
+    """The compiled sites are shared by every AskTell of an algorithm (per compiler
+    options; the problem and config are arguments): one made again, with another
+    float setting and another box of the same shapes, compiles nothing and runs
+    with its own values."""
+    def compiled(*opts):  # programs compiled by the sites of these AskTells
+        sites = {id(s): s for o in opts for s in (o._ask, o._tell, o._spend)}
+        return sum(s._cache_size() for s in sites.values())
+
+    opt = _ask_tell("DMO")
+    first = opt.result(_drive(opt, jax.random.key(3), _numpy_sphere)[0])
+    before = compiled(opt)
+    again = algorithms.get("DMO").ask_tell(problems.box(2 * LOWER, 2 * UPPER),
+                                           dataclasses.replace(opt.config, peep=3.0),
+                                           compiler_options=fast_compile.OPTIONS)
+    second = again.result(_drive(again, jax.random.key(3), _numpy_sphere)[0])
+    assert before > 0 and compiled(opt, again) == before
+    assert first.best_fitness != second.best_fitness  # its own values, not the first run's
+    wide = problems.from_function(lambda x: jnp.sum((x - 0.5) ** 2), 2 * LOWER, 2 * UPPER)
+    expected = fast_compile.jit(again.module.run)(jax.random.key(3), wide, again.config)
+    _assert_equal_to(second, expected, 1e-9)

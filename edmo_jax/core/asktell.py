@@ -41,7 +41,10 @@ BDFSS's stencils by its `axis_objective` inside `run`; asked, they are explicit
 points, equal to rounding.
 
 `ask` and `tell` are pure and compiled per site (the site reached is static);
-they also trace inline in the caller's `jax.jit`. `init`, `done` and `result`
+they also trace inline in the caller's `jax.jit`. The compiled sites are shared
+by every AskTell of the process with the same compiler options (the problem and
+config are their arguments): one made again, with another float setting or
+another box of the same dimension, compiles nothing. `init`, `done` and `result`
 run on the host. On host values `tell` refuses,
 with one-line ValueErrors, a tell with no ask awaiting (out of order), values
 of the wrong shape or type, points other than those asked, and non-finite points;
@@ -55,9 +58,10 @@ reference_defects, which moves its agents one by one in a `lax.scan`).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from types import ModuleType
-from typing import NamedTuple, Optional, Tuple
+from typing import Any, NamedTuple, Optional, Tuple
 
 import jax
 import jax.numpy as jnp
@@ -165,6 +169,73 @@ class Ask(NamedTuple):
     counted: jax.Array  # (B,) bool: the rows that count (within the budget)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Replay:
+    """The replay of one algorithm module's stages, as the compiled sites run it.
+    Hashable (the module and a name for messages): the static argument of the sites
+    that `_compiled_sites` shares between every AskTell of the module."""
+
+    module: ModuleType
+    name: str
+
+    def replay(self, state: State, problem, config, told, spent: bool = False):
+        """Run the current stage against the stand-in: `("asked", Ask)` at the first
+        site not in `told`, or `("done", next inner state)`."""
+        try:
+            inner = self.stage(state, _StandIn(problem, told, _outer(state), self.name, spent),
+                               config)
+        except _Asked as asked:
+            return "asked", Ask(asked.points, asked.counted)
+        return "done", inner
+
+    def stage(self, state: State, stand_in: "_StandIn", config):
+        """The algorithm's own `init` or `step` of the current stage, on `stand_in`."""
+        if state.stage == INIT:
+            return self.module.init(state.k_init, stand_in, config, state.population)
+        key = state.keys[state.inner.tracker.iteration]
+        return self.module.step(state.inner, key, stand_in, config)[0]
+
+    def ask(self, state: State, problem, config) -> Ask:
+        status, out = self.replay(state, problem, config, state.told)
+        if status != "asked":  # cannot happen: tell moves on once a stage is done
+            raise ValueError("nothing to ask: the stage is complete")
+        return out
+
+    def tell(self, n_sites: int, state: State, f: jax.Array, problem, config) -> State:
+        """Record `f`; after the stage's last site (`n_sites`), the next stage."""
+        state = state._replace(told=state.told + (f,), asked=None)
+        if len(state.told) < n_sites:
+            return state
+        return self.advance(state, self.replay(state, problem, config, state.told)[1], problem)
+
+    def spend(self, state: State, problem, config) -> State:
+        return self.advance(state, self.replay(state, problem, config, state.told,
+                                               spent=True)[1], problem)
+
+    @staticmethod
+    def advance(state: State, inner, problem) -> State:
+        """The state after a stage is done, as `loop.run_scan` makes it."""
+        if state.stage == INIT:
+            return state._replace(inner=loop.started(inner, problem), told=(), stage=STEP)
+        it = state.inner.tracker.iteration
+        inner = loop.next_iteration(inner)
+        return state._replace(inner=inner, told=(),
+                              curve=state.curve.at[it].set(inner.tracker.best_fitness),
+                              evals=state.evals.at[it].set(inner.tracker.total))
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled_sites(options: Tuple[Tuple[str, Any], ...]):
+    """`_Replay.ask`, `.tell` and `.spend` compiled with XLA's `options`, one set per
+    process: an AskTell made again (a notebook's cell run twice, another float
+    setting of the same config) finds its sites compiled. A site compiles once per
+    replay, stage, values told and the shapes of the state, problem and config,
+    which are arguments (static: the replay, and tell's number of sites)."""
+    jit = functools.partial(jax.jit, compiler_options=dict(options) or None)
+    return (jit(_Replay.ask, static_argnums=0), jit(_Replay.tell, static_argnums=(0, 1)),
+            jit(_Replay.spend, static_argnums=0))
+
+
 class AskTell:
     """Ask/tell over one algorithm module, problem and config (see the module
     docstring). `algorithms.get(name).ask_tell(problem, config)` makes one by name,
@@ -186,32 +257,13 @@ class AskTell:
         self.module, self.problem, self.config = module, problem, config
         self.name = name or module.__name__.rsplit(".", 1)[-1]
         self.n_iters = module.n_iterations(problem, config)
-        # compiled once per site (a State's stage and told count are static); the
-        # problem and config are arguments, as they are to `jax.jit(run)`: folded in
-        # as constants they would round the algorithm's arithmetic on them otherwise
-        # (CMA-ES's unit-box coordinates, its sigma0)
-        jit = functools.partial(jax.jit, compiler_options=compiler_options)
-        self._ask, self._tell, self._spend = (jit(f) for f in (
-            self._ask_impl, self._tell_impl, self._spend_impl))
+        self._replay = _Replay(module, self.name)
+        # the problem and config are arguments of the sites, as they are of
+        # `jax.jit(run)`: folded in as constants they would round the algorithm's
+        # arithmetic on them otherwise (CMA-ES's unit-box coordinates, its sigma0)
+        self._ask, self._tell, self._spend = _compiled_sites(
+            tuple(sorted((compiler_options or {}).items())))
         self._sites = {}  # stage -> its number of evaluation sites
-
-    # -- the replay -------------------------------------------------------------------
-    def _replay(self, state: State, problem, config, told, spent: bool = False):
-        """Run the current stage against the stand-in: `("asked", Ask)` at the first
-        site not in `told`, or `("done", next inner state)`."""
-        try:
-            inner = self._replay_with(state, _StandIn(problem, told, _outer(state),
-                                                      self.name, spent), config)
-        except _Asked as asked:
-            return "asked", Ask(asked.points, asked.counted)
-        return "done", inner
-
-    def _replay_with(self, state: State, stand_in: "_StandIn", config):
-        """The algorithm's own `init` or `step` of the current stage, on `stand_in`."""
-        if state.stage == INIT:
-            return self.module.init(state.k_init, stand_in, config, state.population)
-        key = state.keys[state.inner.tracker.iteration]
-        return self.module.step(state.inner, key, stand_in, config)[0]
 
     def init(self, key: jax.Array, population: Optional[jax.Array] = None) -> State:
         """A new run with `key`, split as `run` splits it (`population`: a warm start)."""
@@ -234,8 +286,8 @@ class AskTell:
         and the state that awaits their values."""
         # inside the caller's jit the methods trace inline (compiler options, if
         # any, are the caller's to give)
-        ask = self._ask_impl if _outer(state) else self._ask
-        asked = ask(state, self.problem, self.config)
+        ask = _Replay.ask if _outer(state) else self._ask
+        asked = ask(self._replay, state, self.problem, self.config)
         return asked, state._replace(asked=asked)
 
     def tell(self, state: State, x: jax.Array, f: jax.Array) -> State:
@@ -244,21 +296,8 @@ class AskTell:
             raise ValueError("tell before ask: ask for the points first, then tell their "
                              "values")
         f = self._check_tell(state.asked, x, f)
-        tell = self._tell_impl if _outer(state) else self._tell
-        return tell(state, f, self.problem, self.config)
-
-    def _ask_impl(self, state: State, problem, config) -> Ask:
-        status, out = self._replay(state, problem, config, state.told)
-        if status != "asked":  # cannot happen: tell moves on once a stage is done
-            raise ValueError("nothing to ask: the stage is complete")
-        return out
-
-    def _tell_impl(self, state: State, f: jax.Array, problem, config) -> State:
-        state = state._replace(told=state.told + (f,), asked=None)
-        if len(state.told) < self._n_sites(state):
-            return state
-        return self._advance(state, self._replay(state, problem, config, state.told)[1],
-                             problem)
+        tell = _Replay.tell if _outer(state) else self._tell
+        return tell(self._replay, self._n_sites(state), state, f, self.problem, self.config)
 
     def _n_sites(self, state: State) -> int:
         """The evaluation sites of the current stage, counted once by tracing it
@@ -266,26 +305,12 @@ class AskTell:
         if state.stage not in self._sites:
             def count(state):
                 stand_in = _StandIn(self.problem, (), _outer(state), self.name, spent=True)
-                self._replay_with(state, stand_in, self.config)
+                self._replay.stage(state, stand_in, self.config)
                 return stand_in._site
             sites = []
             jax.eval_shape(lambda s: sites.append(count(s)), state)
             self._sites[state.stage] = sites[0]
         return self._sites[state.stage]
-
-    def _spend_impl(self, state: State, problem, config) -> State:
-        return self._advance(state, self._replay(state, problem, config, state.told,
-                                                 spent=True)[1], problem)
-
-    def _advance(self, state: State, inner, problem) -> State:
-        """The state after a stage is done, as `loop.run_scan` makes it."""
-        if state.stage == INIT:
-            return state._replace(inner=loop.started(inner, problem), told=(), stage=STEP)
-        it = state.inner.tracker.iteration
-        inner = loop.next_iteration(inner)
-        return state._replace(inner=inner, told=(),
-                              curve=state.curve.at[it].set(inner.tracker.best_fitness),
-                              evals=state.evals.at[it].set(inner.tracker.total))
 
     def _check_tell(self, asked: Ask, x, f):
         b, d = asked.points.shape
@@ -319,5 +344,5 @@ class AskTell:
                 left = self.n_iters - int(state.inner.tracker.iteration)
                 raise ValueError(f"the run is not done: {left} iterations are left to "
                                  "ask and tell")
-            state = self._spend(state, self.problem, self.config)
+            state = self._spend(self._replay, state, self.problem, self.config)
         return loop.make_result(state.inner, state.curve, state.evals)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import time
 
 import jax
@@ -24,6 +25,7 @@ jax.config.update("jax_enable_x64", True)
 import problems  # noqa: E402
 from edmo_jax import algorithms  # noqa: E402
 from callback_speed import NumpyF5  # noqa: E402  (benchmarks/)
+from checkouts import here_label  # noqa: E402
 from doc_sections import write_section  # noqa: E402
 from timing import alternating  # noqa: E402
 
@@ -59,7 +61,8 @@ def main(argv=None):
         f"Command: `python benchmarks/asktell_speed.py --pop {args.pop} --iters {args.iters} "
         f"--repeats {args.repeats}`. CEC2017 F5, D = 10 (generic BDFSS stencils: a host "
         f"objective has no structured form), one run, N = {args.pop}, T = {args.iters}, "
-        f"float64, JAX {jax.__version__}, {jax.devices()[0].platform}; seconds per run, "
+        f"float64, JAX {jax.__version__}, {jax.devices()[0].platform}, at commit "
+        f"{here_label()} on {os.cpu_count()} cores; seconds per run, "
         f"median of {args.repeats}, the three called in turn. The ask/tell loop's first "
         f"run, which compiles each evaluation site, is given apart, and the first run of "
         f"an AskTell made again with another float setting ("

@@ -67,8 +67,7 @@ def main(argv=None):
         f"run, which compiles each evaluation site, is given apart, and the first run of "
         f"an AskTell made again with another float setting ("
         + ", ".join(f"{n} {k} = {v}" for n, o in AGAIN.items() for k, v in o.items())
-        + "), which finds them "
-        "compiled.",
+        + "), which finds them compiled.",
         "",
         "| algorithm | `run`, JAX objective (s) | `run`, NumPy via `from_callback` (s) | "
         "ask/tell loop, NumPy (s) | its first run (s) | first run, made again (s) | "

@@ -176,7 +176,8 @@ def main() -> None:
         f"\n\nCEC2017, D = {D}, N = {POP}, T = {args.iters}, {RUNS} vmapped runs, float64, the "
         f"sweep's options; each (commit, algorithm) in a fresh process, alternating, medians "
         f"of {args.repeats}; run: median of 3 calls. `python benchmarks/speed_since.py "
-        f"--before {args.before}`\n") + (f"\n{targets}" if targets else "")
+        f"--before {args.before} --iters {args.iters} --repeats {args.repeats} "
+        f"--target-repeats {args.target_repeats}`\n") + (f"\n{targets}" if targets else "")
     print(body)
     if not args.no_write:
         from doc_sections import write_section

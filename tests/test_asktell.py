@@ -32,13 +32,14 @@ def _numpy_sphere(x):
 SPHERE = problems.from_function(lambda x: jnp.sum((x - 0.5) ** 2), LOWER, UPPER)
 
 
-def _drive(opt, key, objective, limit=None):
-    """The caller's loop: evaluate the counted rows only; returns (state, rows sent)."""
-    state, sent = opt.init(key), 0
+def _drive(opt, key, objective, limit=None, population=None):
+    """The caller's loop: evaluate the counted rows only; returns (state, rows sent).
+    Several keys: the runs' counted rows of every ask, in one call."""
+    state, sent = opt.init(key, population), 0
     while not opt.done(state) and (limit is None or sent < limit):
         (x, counted), state = opt.ask(state)
         x, counted = np.asarray(x), np.asarray(counted)
-        f = np.full(len(x), np.nan)
+        f = np.full(counted.shape, np.nan)
         if counted.any():
             f[counted] = np.asarray(objective(x[counted]))
         sent += int(counted.sum())
@@ -103,6 +104,45 @@ def test_an_evaluation_budget_stops_ask_tell_where_it_stops_run(name):
     _assert_equal_to(result, expected, 1e-9)
 
 
+RUN_KEYS = jax.random.split(jax.random.key(13), 3)
+
+
+@pytest.mark.parametrize("name", ["EDMO", "DMO"])
+def test_runs_driven_together_are_the_vmapped_run(name):
+    """`init` of several keys drives the runs together: every ask is the runs' points
+    `(R, B, D)`, evaluated in one call (DMO: the JAX objective, EDMO: NumPy), and the
+    result is `run` vmapped over the keys, to rounding (a vmapped program rounds
+    otherwise than a single run's: EDMO's vmapped `run` parts from its single runs by
+    an ulp at the second iteration and 2e-10 at the fifth on this sphere)."""
+    opt = _ask_tell(name)
+    vmapped = fast_compile.jit(jax.vmap(opt.module.run, in_axes=(0, None, None)))
+    objective = jax.jit(jax.vmap(SPHERE.__call__)) if name == "DMO" else _numpy_sphere
+    state, sent = _drive(opt, RUN_KEYS, objective)
+    result, expected = opt.result(state), vmapped(RUN_KEYS, SPHERE, opt.config)
+    _assert_equal_to(result, expected, 1e-9)
+    assert result.curve.shape == (len(RUN_KEYS), 5) and sent == int(expected.n_evals.sum())
+
+
+def test_runs_driven_together_share_or_split_a_warm_start_and_stop_at_the_budget():
+    """A population `(n, D)` warm-starts every run, `(R, n, D)` each its own; under an
+    evaluation budget each run stops where its `run` stops; wrong shapes are refused."""
+    opt = _ask_tell("CMA-ES", max_evals=97)
+    vmapped = fast_compile.jit(jax.vmap(opt.module.run, in_axes=(0, None, None, 0)))
+    own = np.asarray(jax.random.uniform(jax.random.key(2), (len(RUN_KEYS), 10, D),
+                                        minval=-5.0, maxval=5.0))
+    for population in (own[0], own):
+        state, _ = _drive(opt, RUN_KEYS, _numpy_sphere, population=population)
+        expected = vmapped(RUN_KEYS, SPHERE, opt.config,
+                           np.broadcast_to(population, own.shape))
+        _assert_equal_to(opt.result(state), expected, 1e-9)
+        assert np.all(np.asarray(opt.result(state).n_evals) == 97)
+    with pytest.raises(ValueError, match=r"\(n, D\), shared, or \(3, n, D\)"):
+        opt.init(RUN_KEYS, own[:2])
+    (x, _), state = opt.ask(opt.init(RUN_KEYS))
+    with pytest.raises(ValueError, match=r"one value per point asked, shape \(3, 10\)"):
+        opt.tell(state, x, np.zeros(10))
+
+
 def test_each_bad_tell_is_one_line():
     opt = _ask_tell("DMO")
     state = opt.init(jax.random.key(0))
@@ -141,6 +181,15 @@ def test_what_ask_tell_cannot_drive_is_refused_in_one_line():
         opt.ask(state)
     with pytest.raises(ValueError, match="box with no objective"):
         jax.jit(problems.box(LOWER, UPPER).__call__)(np.zeros(D))
+    gwca = algorithms.get("GWCA")  # moves its agents one by one in a lax.scan
+    opt = gwca.ask_tell(SPHERE, gwca.config(pop_size=4, max_iters=2, reference_defects=True),
+                        compiler_options=fast_compile.OPTIONS)
+    for key in (jax.random.key(0), jax.random.split(jax.random.key(0), 2)):  # one run, two
+        state = opt.init(key)
+        (x, _), state = opt.ask(state)
+        state = opt.tell(state, x, _numpy_sphere(x))
+        with pytest.raises(ValueError, match="evaluates inside a loop of its own"):
+            opt.ask(state)
 
 
 def test_ask_and_tell_jit_as_the_caller_writes_them():
@@ -164,7 +213,7 @@ def test_an_ask_tell_made_again_finds_its_sites_compiled():
     float setting and another box of the same shapes, compiles nothing and runs
     with its own values."""
     def compiled(*opts):  # programs compiled by the sites of these AskTells
-        sites = {id(s): s for o in opts for s in (o._ask, o._tell, o._spend)}
+        sites = {id(s): s for o in opts for runs in o._compiled.values() for s in runs}
         return sum(s._cache_size() for s in sites.values())
 
     opt = _ask_tell("DMO")

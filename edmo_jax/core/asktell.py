@@ -9,6 +9,14 @@
         state = opt.tell(state, x, f)
     result = opt.result(state)           # the `loop.Result` that `run` returns
 
+Several runs are driven together from several keys: `opt.init(jax.random.split(key,
+30))` asks `(30, B, D)` points and `(30, B)` rows that count at each site (one call
+of the caller's objective for all the runs), takes `(30, B)` values, and `result`
+is `jax.vmap(run, in_axes=(0, None, None))`'s, to rounding (a vmapped program may
+round otherwise than a single run's). The runs make their iterations together;
+under a budget each run's rows stop counting where its own `run` stops, and `done`
+waits for them all.
+
 Nothing is rewritten per algorithm. Each algorithm's `init` and `step` already
 send every evaluation through `accounting.evaluate` (the points of a batch) and
 `accounting.evaluate_axis` (BDFSS's stencils), in an order fixed when they are
@@ -85,9 +93,37 @@ def _tracer_trace(a):
 
 
 def _outer(state):
-    """The trace a replay runs in (None on the host): a site evaluated in another,
-    inner one lies inside a loop of the algorithm's own."""
+    """The trace a replay runs in (None on the host)."""
     return next((t for t in map(_tracer_trace, jax.tree.leaves(state)) if t), None)
+
+
+def _replay_traces(*trees) -> frozenset:
+    """The traces a replay of these arguments runs in, with the traces they are nested
+    in (under `vmap` over runs a point computed from the problem alone is a value of
+    the enclosing trace): a site evaluated in any other lies inside a loop of the
+    algorithm's own."""
+    traces = set()
+    for t in map(_tracer_trace, jax.tree.leaves(trees)):
+        while t is not None and t not in traces:
+            traces.add(t)
+            t = getattr(t, "parent_trace", None)
+    return frozenset(traces)
+
+
+def _runs_of(key) -> Optional[int]:
+    """R for R keys (a typed key array of shape (R,), or raw uint32 keys (R, 2)), None
+    for one key (anything else is `loop.check_key`'s to refuse)."""
+    shape, dtype = getattr(key, "shape", None), getattr(key, "dtype", None)
+    if dtype is None:
+        return None
+    if jax.dtypes.issubdtype(dtype, jax.dtypes.prng_key):
+        return shape[0] if len(shape) == 1 else None
+    return shape[0] if dtype == jnp.uint32 and len(shape) == 2 and shape[1] == 2 else None
+
+
+def _is_runs(state) -> bool:
+    """Whether `state` holds several runs (a leading axis: `init` of several keys)."""
+    return state.curve.ndim == 2
 
 
 class _StandIn:
@@ -96,7 +132,7 @@ class _StandIn:
     budget `spent`, gets NaN: no row of it counts). Every other attribute is the
     problem's."""
 
-    def __init__(self, problem, told, outer, algorithm: str, spent: bool = False):
+    def __init__(self, problem, told, outer: frozenset, algorithm: str, spent: bool = False):
         self._problem, self._told, self._outer = problem, told, outer
         self._algorithm, self._site, self._spent = algorithm, 0, spent
 
@@ -112,7 +148,7 @@ class _StandIn:
 
     def _next(self, points, counted):
         trace = _tracer_trace(points)
-        if trace is not None and trace is not self._outer:
+        if trace is not None and trace not in self._outer:
             raise ValueError(f"ask/tell cannot drive {self._algorithm} with these settings: "
                              "it evaluates inside a loop of its own; use run")
         site, self._site = self._site, self._site + 1
@@ -182,8 +218,9 @@ class _Replay:
         """Run the current stage against the stand-in: `("asked", Ask)` at the first
         site not in `told`, or `("done", next inner state)`."""
         try:
-            inner = self.stage(state, _StandIn(problem, told, _outer(state), self.name, spent),
-                               config)
+            stand_in = _StandIn(problem, told, _replay_traces(state, problem, config),
+                                self.name, spent)
+            inner = self.stage(state, stand_in, config)
         except _Asked as asked:
             return "asked", Ask(asked.points, asked.counted)
         return "done", inner
@@ -212,6 +249,17 @@ class _Replay:
         return self.advance(state, self.replay(state, problem, config, state.told,
                                                spent=True)[1], problem)
 
+    # Several runs (a leading axis of the state, the values told and the Ask): the
+    # one-run methods vmapped; the problem and config are shared.
+    def ask_runs(self, state: State, problem, config) -> Ask:
+        return jax.vmap(lambda s: self.ask(s, problem, config))(state)
+
+    def tell_runs(self, n_sites: int, state: State, f: jax.Array, problem, config) -> State:
+        return jax.vmap(lambda s, v: self.tell(n_sites, s, v, problem, config))(state, f)
+
+    def spend_runs(self, state: State, problem, config) -> State:
+        return jax.vmap(lambda s: self.spend(s, problem, config))(state)
+
     @staticmethod
     def advance(state: State, inner, problem) -> State:
         """The state after a stage is done, as `loop.run_scan` makes it."""
@@ -224,16 +272,29 @@ class _Replay:
                               evals=state.evals.at[it].set(inner.tracker.total))
 
 
+class _Sites(NamedTuple):
+    ask: Any
+    tell: Any
+    spend: Any
+
+
+# Whether the state holds several runs -> the replay's ask, tell and spend for it.
+_METHODS = {False: (_Replay.ask, _Replay.tell, _Replay.spend),
+            True: (_Replay.ask_runs, _Replay.tell_runs, _Replay.spend_runs)}
+
+
 @functools.lru_cache(maxsize=None)
 def _compiled_sites(options: Tuple[Tuple[str, Any], ...]):
-    """`_Replay.ask`, `.tell` and `.spend` compiled with XLA's `options`, one set per
-    process: an AskTell made again (a notebook's cell run twice, another float
-    setting of the same config) finds its sites compiled. A site compiles once per
+    """`_Replay.ask`, `.tell` and `.spend`, for one run and for several, compiled
+    with XLA's `options`, one set per process: an AskTell made again (a notebook's
+    cell run twice, another float setting of the same config) finds its sites
+    compiled. A site compiles once per
     replay, stage, values told and the shapes of the state, problem and config,
     which are arguments (static: the replay, and tell's number of sites)."""
     jit = functools.partial(jax.jit, compiler_options=dict(options) or None)
-    return (jit(_Replay.ask, static_argnums=0), jit(_Replay.tell, static_argnums=(0, 1)),
-            jit(_Replay.spend, static_argnums=0))
+    return {runs: _Sites(jit(ask, static_argnums=0), jit(tell, static_argnums=(0, 1)),
+                         jit(spend, static_argnums=0))
+            for runs, (ask, tell, spend) in _METHODS.items()}
 
 
 class AskTell:
@@ -261,33 +322,57 @@ class AskTell:
         # the problem and config are arguments of the sites, as they are of
         # `jax.jit(run)`: folded in as constants they would round the algorithm's
         # arithmetic on them otherwise (CMA-ES's unit-box coordinates, its sigma0)
-        self._ask, self._tell, self._spend = _compiled_sites(
-            tuple(sorted((compiler_options or {}).items())))
+        self._compiled = _compiled_sites(tuple(sorted((compiler_options or {}).items())))
         self._sites = {}  # stage -> its number of evaluation sites
 
+    def _method(self, state: State, which: str):
+        """The replay's `which` for `state`: compiled, or traced inline in a caller's
+        trace (whose compiler options, if any, are the caller's to give); for one run
+        or several."""
+        runs = _is_runs(state)
+        if _outer(state) is not None:
+            return getattr(_Sites(*_METHODS[runs]), which)
+        return getattr(self._compiled[runs], which)
+
     def init(self, key: jax.Array, population: Optional[jax.Array] = None) -> State:
-        """A new run with `key`, split as `run` splits it (`population`: a warm start)."""
-        k_init, keys = loop.run_keys(key, self.n_iters)
+        """A new run with `key`, split as `run` splits it (`population`: a warm start).
+
+        Several keys (`jax.random.split(key, R)`) start R runs driven together: each
+        ask gives `(R, B, D)` points and `(R, B)` rows that count, tell takes `(R, B)`
+        values, and `result` is what `jax.vmap(run, in_axes=(0, None, None))` gives.
+        `population` is then shared, `(n, D)`, or one per run, `(R, n, D)`."""
+        runs = _runs_of(key)
+        if runs is None:
+            k_init, keys = loop.run_keys(key, self.n_iters)
+            lead = ()
+        else:
+            k_init, keys = jax.vmap(lambda k: loop.run_keys(k, self.n_iters))(key)
+            lead = (runs,)
+            if population is not None and jnp.ndim(population) == 2:
+                population = jnp.broadcast_to(population, lead + jnp.shape(population))
+            elif population is not None and jnp.shape(population)[:1] != lead:
+                raise ValueError(f"population for {runs} runs must be (n, D), shared, or "
+                                 f"({runs}, n, D), one per run; got {jnp.shape(population)}")
         dtype = self.problem.lower.dtype
-        return State(None, (), k_init, keys, population, jnp.zeros((self.n_iters,), dtype),
-                     jnp.zeros((self.n_iters,), loop.count_dtype()), None, INIT)
+        return State(None, (), k_init, keys, population,
+                     jnp.zeros(lead + (self.n_iters,), dtype),
+                     jnp.zeros(lead + (self.n_iters,), loop.count_dtype()), None, INIT)
 
     def done(self, state: State) -> bool:
-        """Every iteration made, or the evaluation budget spent (on the host)."""
+        """Every iteration made, or the evaluation budget spent (on the host); of
+        every run, for several."""
         if state.inner is None:
             return False
         tracker = state.inner.tracker
-        if int(tracker.iteration) >= self.n_iters:
-            return True
-        return self.config.max_evals is not None and int(tracker.total) >= self.config.max_evals
+        if np.all(np.asarray(tracker.iteration) >= self.n_iters):
+            return True  # runs driven together make their iterations together
+        used = np.sum(np.asarray(tracker.counts), axis=-1)
+        return self.config.max_evals is not None and bool(np.all(used >= self.config.max_evals))
 
     def ask(self, state: State) -> Tuple[Ask, State]:
         """The points of the next evaluation site and the rows of them that count,
         and the state that awaits their values."""
-        # inside the caller's jit the methods trace inline (compiler options, if
-        # any, are the caller's to give)
-        ask = _Replay.ask if _outer(state) else self._ask
-        asked = ask(self._replay, state, self.problem, self.config)
+        asked = self._method(state, "ask")(self._replay, state, self.problem, self.config)
         return asked, state._replace(asked=asked)
 
     def tell(self, state: State, x: jax.Array, f: jax.Array) -> State:
@@ -296,30 +381,32 @@ class AskTell:
             raise ValueError("tell before ask: ask for the points first, then tell their "
                              "values")
         f = self._check_tell(state.asked, x, f)
-        tell = _Replay.tell if _outer(state) else self._tell
-        return tell(self._replay, self._n_sites(state), state, f, self.problem, self.config)
+        return self._method(state, "tell")(self._replay, self._n_sites(state), state, f,
+                                           self.problem, self.config)
 
     def _n_sites(self, state: State) -> int:
         """The evaluation sites of the current stage, counted once by tracing it
         (`jax.eval_shape`: nothing is compiled or run)."""
         if state.stage not in self._sites:
             def count(state):
-                stand_in = _StandIn(self.problem, (), _outer(state), self.name, spent=True)
+                stand_in = _StandIn(self.problem, (), _replay_traces(state, self.problem,
+                                                                     self.config),
+                                    self.name, spent=True)
                 self._replay.stage(state, stand_in, self.config)
-                return stand_in._site
+                sites.append(stand_in._site)
             sites = []
-            jax.eval_shape(lambda s: sites.append(count(s)), state)
+            jax.eval_shape(jax.vmap(count) if _is_runs(state) else count, state)
             self._sites[state.stage] = sites[0]
         return self._sites[state.stage]
 
     def _check_tell(self, asked: Ask, x, f):
-        b, d = asked.points.shape
-        if tuple(np.shape(x)) != (b, d):
+        shape = tuple(asked.points.shape)  # (B, D), or (R, B, D) for R runs
+        if tuple(np.shape(x)) != shape:
             raise ValueError(f"tell got points of shape {tuple(np.shape(x))}, but the last "
-                             f"ask gave ({b}, {d}): tell the points of the last ask")
-        if tuple(np.shape(f)) != (b,):
-            raise ValueError(f"tell needs one value per point asked, shape ({b},), got "
-                             f"{tuple(np.shape(f))}")
+                             f"ask gave {shape}: tell the points of the last ask")
+        if tuple(np.shape(f)) != shape[:-1]:
+            raise ValueError(f"tell needs one value per point asked, shape {shape[:-1]}, "
+                             f"got {tuple(np.shape(f))}")
         if not (jnp.issubdtype(jnp.result_type(f), jnp.floating)
                 or jnp.issubdtype(jnp.result_type(f), jnp.integer)):
             raise ValueError(f"tell needs real values, got {jnp.result_type(f)}")
@@ -334,15 +421,17 @@ class AskTell:
         return jnp.asarray(f, asked.points.dtype)
 
     def result(self, state: State) -> loop.Result:
-        """The `Result` of the run, as `run` returns it. With the budget spent, what is
-        left of the run is made here (it evaluates nothing: no row counts)."""
+        """The `Result` of the run, as `run` returns it (of several runs, as `run`
+        vmapped over their keys). With the budget spent, what is left of the run is
+        made here (it evaluates nothing: no row counts)."""
         if state.inner is None:
             raise ValueError("no result before the initial population's values are told")
         state = state._replace(asked=None)
-        while int(state.inner.tracker.iteration) < self.n_iters:
+        while (made := int(np.min(state.inner.tracker.iteration))) < self.n_iters:
             if not self.done(state):
-                left = self.n_iters - int(state.inner.tracker.iteration)
-                raise ValueError(f"the run is not done: {left} iterations are left to "
-                                 "ask and tell")
-            state = self._spend(self._replay, state, self.problem, self.config)
-        return loop.make_result(state.inner, state.curve, state.evals)
+                raise ValueError(f"the run is not done: {self.n_iters - made} iterations "
+                                 "are left to ask and tell")
+            state = self._method(state, "spend")(self._replay, state, self.problem,
+                                                 self.config)
+        make = jax.vmap(loop.make_result) if _is_runs(state) else loop.make_result
+        return make(state.inner, state.curve, state.evals)

@@ -60,7 +60,7 @@ def main(argv=None):
     key = jax.random.key(0)
     lines = [
         f"Command: `python benchmarks/asktell_speed.py --pop {args.pop} --iters {args.iters} "
-        f"--repeats {args.repeats}`. CEC2017 F5, D = 10 (generic BDFSS stencils: a host "
+        f"--repeats {args.repeats} --runs {args.runs}`. CEC2017 F5, D = 10 (generic BDFSS stencils: a host "
         f"objective has no structured form), one run, N = {args.pop}, T = {args.iters}, "
         f"float64, JAX {jax.__version__}, {jax.devices()[0].platform}, at commit "
         f"{here_label()} on {os.cpu_count()} cores; seconds per run, "

@@ -42,6 +42,9 @@ def kernel_env(tmp_path, monkeypatch):
         "display_name": "edmo-jax notebook test", "language": "python"}))
     monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
     monkeypatch.setenv("EDMO_NOTEBOOK_SMOKE", "1")
+    # the notebooks' result folders (tempfile.mkdtemp) go with the test's, not /tmp
+    (tmp_path / "tmp").mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp_path / "tmp"))
     flags = os.environ.get("XLA_FLAGS", "")
     if "xla_backend_optimization_level" not in flags:
         monkeypatch.setenv("XLA_FLAGS", (flags + " " + fast_compile.xla_flags()).strip())

@@ -130,7 +130,7 @@ def test_runs_driven_together_share_or_split_a_warm_start_and_stop_at_the_budget
     vmapped = fast_compile.jit(jax.vmap(opt.module.run, in_axes=(0, None, None, 0)))
     own = np.asarray(jax.random.uniform(jax.random.key(2), (len(RUN_KEYS), 10, D),
                                         minval=-5.0, maxval=5.0))
-    for population in (own[0], own):
+    for population in (own[0].tolist(), own):  # a nested list too
         state, _ = _drive(opt, RUN_KEYS, _numpy_sphere, population=population)
         expected = vmapped(RUN_KEYS, SPHERE, opt.config,
                            np.broadcast_to(population, own.shape))
@@ -138,6 +138,11 @@ def test_runs_driven_together_share_or_split_a_warm_start_and_stop_at_the_budget
         assert np.all(np.asarray(opt.result(state).n_evals) == 97)
     with pytest.raises(ValueError, match=r"\(n, D\), shared, or \(3, n, D\)"):
         opt.init(RUN_KEYS, own[:2])
+    with pytest.raises(ValueError, match=r"rows \[13\] lie outside the box"):
+        opt.init(RUN_KEYS, np.where(np.arange(30)[:, None] == 13, 9.0, own.reshape(30, D))
+                 .reshape(own.shape))  # checked on the host, as run checks it
+    with pytest.raises(ValueError, match=r"R >= 1 keys, jax.random.split\(key, R\)"):
+        opt.init(jax.random.split(jax.random.key(0), 0))
     (x, _), state = opt.ask(opt.init(RUN_KEYS))
     with pytest.raises(ValueError, match=r"one value per point asked, shape \(3, 10\)"):
         opt.tell(state, x, np.zeros(10))

@@ -111,14 +111,22 @@ def _replay_traces(*trees) -> frozenset:
 
 
 def _runs_of(key) -> Optional[int]:
-    """R for R keys (a typed key array of shape (R,), or raw uint32 keys (R, 2)), None
-    for one key (anything else is `loop.check_key`'s to refuse)."""
-    shape, dtype = getattr(key, "shape", None), getattr(key, "dtype", None)
-    if dtype is None:
+    """None for one key, R for R >= 1 keys (a typed key array of shape (R,), or raw
+    uint32 keys (R, 2)); anything else is a one-line ValueError."""
+    try:
+        loop.check_key(key)
         return None
-    if jax.dtypes.issubdtype(dtype, jax.dtypes.prng_key):
-        return shape[0] if len(shape) == 1 else None
-    return shape[0] if dtype == jnp.uint32 and len(shape) == 2 and shape[1] == 2 else None
+    except ValueError:
+        pass
+    shape, dtype = getattr(key, "shape", ()), getattr(key, "dtype", None)
+    typed = dtype is not None and jax.dtypes.issubdtype(dtype, jax.dtypes.prng_key)
+    if (typed and len(shape) == 1) or (dtype == jnp.uint32 and len(shape) == 2
+                                       and shape[1] == 2):
+        if shape[0] > 0:
+            return shape[0]
+    raise ValueError(f"ask/tell needs one PRNG key, jax.random.key(seed), or R >= 1 keys, "
+                     f"jax.random.split(key, R); got {type(key).__name__} "
+                     f"{shape if dtype is not None else key!r}")
 
 
 def _is_runs(state) -> bool:
@@ -201,8 +209,8 @@ class State:
 
 
 class Ask(NamedTuple):
-    points: jax.Array  # (B, D)
-    counted: jax.Array  # (B,) bool: the rows that count (within the budget)
+    points: jax.Array  # (B, D); (R, B, D) for R runs
+    counted: jax.Array  # (B,) bool: the rows that count (within the budget); (R, B)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -342,6 +350,9 @@ class AskTell:
         values, and `result` is what `jax.vmap(run, in_axes=(0, None, None))` gives.
         `population` is then shared, `(n, D)`, or one per run, `(R, n, D)`."""
         runs = _runs_of(key)
+        if population is not None:
+            population = jnp.asarray(population)  # a nested list too, as `run` takes it
+            loop.check_population_values(self.problem, population)  # on the host, as run
         if runs is None:
             k_init, keys = loop.run_keys(key, self.n_iters)
             lead = ()
@@ -370,13 +381,15 @@ class AskTell:
         return self.config.max_evals is not None and bool(np.all(used >= self.config.max_evals))
 
     def ask(self, state: State) -> Tuple[Ask, State]:
-        """The points of the next evaluation site and the rows of them that count,
-        and the state that awaits their values."""
+        """The points of the next evaluation site and the rows of them that count
+        (with a leading axis for several runs), and the state that awaits their
+        values."""
         asked = self._method(state, "ask")(self._replay, state, self.problem, self.config)
         return asked, state._replace(asked=asked)
 
     def tell(self, state: State, x: jax.Array, f: jax.Array) -> State:
-        """The values `f (B,)` of the points `x (B, D)` of the last ask."""
+        """The values `f (B,)` of the points `x (B, D)` of the last ask (for R runs
+        `(R, B)` and `(R, B, D)`)."""
         if state.asked is None:
             raise ValueError("tell before ask: ask for the points first, then tell their "
                              "values")

@@ -225,18 +225,27 @@ def given_population(problem, population, n: int) -> jax.Array:
         raise ValueError(f"population must have shape (n, D) = ({n}, {problem.dim}) "
                          f"(this algorithm's population size and the problem's dimension), "
                          f"got {shape}")
-    concrete = not any(isinstance(a, jax.core.Tracer) for a in (population, lo, up))
-    if concrete:
-        x, lo_, up_ = np.asarray(population), np.asarray(lo), np.asarray(up)
-        if not np.all(np.isfinite(x)):
-            raise ValueError(f"population has non-finite values in rows "
-                             f"{np.flatnonzero(~np.isfinite(x).all(axis=1))[:5].tolist()}")
-        outside = ~((x >= lo_) & (x <= up_)).all(axis=1)
-        if outside.any():
-            raise ValueError(f"population rows {np.flatnonzero(outside)[:5].tolist()} lie "
-                             f"outside the box [problem.lower, problem.upper]")
+    check_population_values(problem, population)
     x = jnp.asarray(population, lo.dtype)
     return jnp.clip(jnp.where(jnp.isfinite(x), x, 0.5 * (lo + up)), lo, up)
+
+
+def check_population_values(problem, population) -> None:
+    """On the host (concrete arrays), a ValueError for a warm start's non-finite value
+    or point outside the box; rows `(..., D)` are numbered in row-major order. Traced
+    values are left to `given_population` to make safe."""
+    lo, up = problem.lower, problem.upper
+    if any(isinstance(a, jax.core.Tracer) for a in (population, lo, up)):
+        return
+    d = np.shape(lo)[-1]
+    x, lo_, up_ = np.asarray(population).reshape(-1, d), np.asarray(lo), np.asarray(up)
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"population has non-finite values in rows "
+                         f"{np.flatnonzero(~np.isfinite(x).all(axis=1))[:5].tolist()}")
+    outside = ~((x >= lo_) & (x <= up_)).all(axis=1)
+    if outside.any():
+        raise ValueError(f"population rows {np.flatnonzero(outside)[:5].tolist()} lie "
+                         f"outside the box [problem.lower, problem.upper]")
 
 
 def initial_population(key: jax.Array, problem, n: int, n_phases: int, phase: int,

@@ -16,8 +16,9 @@ sweep cell is compiled with on CPU), and the run time of 30 runs under each
     python benchmarks/compile_time.py --option-study --iters 50   # docs/not-adopted.md's section
     python benchmarks/compile_time.py --objective-share           # its own section
 
-`--option-study` compiles the F5 cell program of each algorithm with the sweep
-options and with each candidate of `OPTION_CANDIDATES` added, in turn, with JAX's
+`--option-study` compiles the F5 cell program of each algorithm (and, for those of
+`--run-bundle`, `edmo run`'s 10-function cell program) with the sweep options and
+with each candidate of `OPTION_CANDIDATES` added, in turn, with JAX's
 in-memory caches cleared before each compilation (lowering not timed); reports the
 median compile time, the run time (alternating calls) and whether the outputs are
 bit for bit those of the sweep options, and, for each candidate, whether the small
@@ -100,7 +101,15 @@ OPTION_CANDIDATES = {
     "+ xla_cpu_parallel_codegen_split_count=8": {"xla_cpu_parallel_codegen_split_count": 8},
     "+ xla_cpu_enable_concurrency_optimized_scheduler=False": {
         "xla_cpu_enable_concurrency_optimized_scheduler": False},
+    "+ xla_backend_optimization_level=1, xla_cpu_use_fusion_emitters=False": {
+        "xla_backend_optimization_level": 1, "xla_cpu_use_fusion_emitters": False},
+    "+ xla_backend_optimization_level=0, xla_cpu_use_fusion_emitters=False (the tests')": {
+        "xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False},
 }
+
+# `edmo run`'s cell program for --run-bundle: CEC2020 at D = 10, its 10 functions
+# bundled (at F1), N = 30, T = 200, 30 runs.
+RUN_BUNDLE = dict(suite="cec2020", functions=range(1, 11), dim=10, pop=30, iters=200)
 
 # The small programs on which a candidate's results must also be bit for bit those of
 # the sweep options (D = 10, 4 runs, N = 20, T = 30): XLA's older emitters agreed on the
@@ -127,11 +136,12 @@ def small_check(extra: dict) -> bool:
     return True
 
 
-def option_study(label: str, problem, iters: int, repeats: int, compile_repeats: int) -> list:
+def option_study(label: str, problem, iters: int, repeats: int, compile_repeats: int,
+                 kd=None, pop: int = POP) -> list:
     algo = algorithms.get(label)
-    cfg = algo.config(pop_size=POP, max_iters=iters)
+    cfg = algo.config(pop_size=pop, max_iters=iters)
     program = programs.cell_program(algo, cfg)
-    kd = sweep.run_keys(0, "cec2017", 5, D, RUNS)
+    kd = sweep.run_keys(0, "cec2017", 5, D, RUNS) if kd is None else kd
     base = distributed.CPU_COMPILER_OPTIONS
     compiles = {name: [] for name in OPTION_CANDIDATES}
     exes = {}
@@ -160,26 +170,37 @@ def small_checks() -> dict:
 
 def main_option_study(args) -> None:
     f5 = problems.make("cec2017", 5, D)
+    rb = RUN_BUNDLE
+    bundled = sweep.bundle([problems.make(rb["suite"], f, rb["dim"]) for f in rb["functions"]])
+    studies = [(label, "F5", dict(problem=f5, iters=args.iters)) for label in args.algorithms]
+    studies += [(label, "`edmo run`'s bundle", dict(
+        problem=bundled[0], iters=rb["iters"], pop=rb["pop"],
+        kd=sweep.run_keys(0, rb["suite"], 1, rb["dim"], RUNS))) for label in args.run_bundle]
     rows = []
-    for label in args.algorithms:
-        for r in option_study(label, f5, args.iters, args.repeats, args.compile_repeats):
-            rows.append(r)
-            print("{:8s} {:40s} compile {:6.2f} s  run {:6.3f} s  bit for bit {}".format(*r),
-                  flush=True)
+    for label, program, spec in studies:
+        spec = dict(spec)
+        problem, iters = spec.pop("problem"), spec.pop("iters")
+        for r in option_study(label, problem, iters, args.repeats, args.compile_repeats, **spec):
+            rows.append([r[0], program] + r[1:])
+            print("{:8s} {:20s} {:40s} compile {:6.2f} s  run {:6.3f} s  bit for bit {}".format(
+                *rows[-1]), flush=True)
     small = small_checks()
     print(small, flush=True)
-    body = ("| algorithm | options | compile (s) | run, 30 runs (s) | outputs bit for bit | "
-            "bit for bit at D = 10 (SMALL_CHECK) |\n"
-            "|---|---|---:|---:|---|---|\n" + "".join(
-                f"| {a} | {n} | {c:.2f} | {r:.3f} | {'yes' if same else 'no'} | "
+    body = ("| algorithm | program | options | compile (s) | run, 30 runs (s) | outputs bit "
+            "for bit | bit for bit at D = 10 (SMALL_CHECK) |\n"
+            "|---|---|---|---:|---:|---|---|\n" + "".join(
+                f"| {a} | {p} | {n} | {c:.2f} | {r:.3f} | {'yes' if same else 'no'} | "
                 f"{'-' if n not in small else 'yes' if small[n] else 'no'} |\n"
-                for a, n, c, r, same in rows))
-    body += (f"\nCEC2017 F5, D = {D}, N = {POP}, T = {args.iters}, {RUNS} vmapped runs, float64, "
+                for a, p, n, c, r, same in rows))
+    body += (f"\nF5: CEC2017 F5, D = {D}, N = {POP}, T = {args.iters}; `edmo run`'s bundle: "
+             f"{rb['suite'].upper()}'s {len(rb['functions'])} functions bundled, D = {rb['dim']}, "
+             f"N = {rb['pop']}, T = {rb['iters']}; {RUNS} vmapped runs, float64, "
              f"{jax.devices()[0].device_kind}, jax {jax.__version__}; compile: median of "
              f"{args.compile_repeats}, in-memory caches cleared before each; run: median of "
              f"{args.repeats} alternating calls. `python benchmarks/compile_time.py --option-study "
-             f"--algorithms {' '.join(args.algorithms)} --iters {args.iters} --repeats "
-             f"{args.repeats} --compile-repeats {args.compile_repeats}`\n")
+             f"--algorithms {' '.join(args.algorithms)} --run-bundle {' '.join(args.run_bundle)} "
+             f"--iters {args.iters} --repeats {args.repeats} --compile-repeats "
+             f"{args.compile_repeats}`\n")
     if not args.no_write:
         write_section("compile-options-study", "## Per-compilation options", body,
                       path=NOT_ADOPTED_MD)
@@ -326,6 +347,8 @@ def main() -> None:
     ap.add_argument("--option-study", action="store_true",
                     help="compile and run time of OPTION_CANDIDATES (see the docstring)")
     ap.add_argument("--compile-repeats", type=int, default=2)
+    ap.add_argument("--run-bundle", nargs="*", default=["EDMO"],
+                    help="--option-study: algorithms also studied on `edmo run`'s bundle")
     ap.add_argument("--objective-share", action="store_true",
                     help="compile time on an almost free objective, F5 and the bundle")
     ap.add_argument("--kernels", action="store_true",

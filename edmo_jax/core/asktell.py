@@ -296,9 +296,9 @@ def _compiled_sites(options: Tuple[Tuple[str, Any], ...]):
     """`_Replay.ask`, `.tell` and `.spend`, for one run and for several, compiled
     with XLA's `options`, one set per process: an AskTell made again (a notebook's
     cell run twice, another float setting of the same config) finds its sites
-    compiled. A site compiles once per
-    replay, stage, values told and the shapes of the state, problem and config,
-    which are arguments (static: the replay, and tell's number of sites)."""
+    compiled. A site compiles once per replay, stage, values told and the shapes of
+    the state, problem and config, which are arguments (static: the replay, and
+    tell's number of sites)."""
     jit = functools.partial(jax.jit, compiler_options=dict(options) or None)
     return {runs: _Sites(jit(ask, static_argnums=0), jit(tell, static_argnums=(0, 1)),
                          jit(spend, static_argnums=0))

@@ -111,9 +111,10 @@ RUN_KEYS = jax.random.split(jax.random.key(13), 3)
 def test_runs_driven_together_are_the_vmapped_run(name):
     """`init` of several keys drives the runs together: every ask is the runs' points
     `(R, B, D)`, evaluated in one call (DMO: the JAX objective, EDMO: NumPy), and the
-    result is `run` vmapped over the keys, to rounding (a vmapped program rounds
-    otherwise than a single run's: EDMO's vmapped `run` parts from its single runs by
-    an ulp at the second iteration and 2e-10 at the fifth on this sphere)."""
+    result is `run` vmapped over the keys, to rounding: vmapped programs round
+    otherwise than single runs (EDMO's vmapped `run` is not its single runs bit for
+    bit, and on this sphere with 4 other keys its runs driven together parted from
+    it by up to 2e-10 after five iterations)."""
     opt = _ask_tell(name)
     vmapped = fast_compile.jit(jax.vmap(opt.module.run, in_axes=(0, None, None)))
     objective = jax.jit(jax.vmap(SPHERE.__call__)) if name == "DMO" else _numpy_sphere
